@@ -1,0 +1,44 @@
+// Internal access to Vocabulary's flat arrays for the file readers and the trainer.
+#pragma once
+
+#include <string>
+
+#include "loopdetect/vocabulary.h"
+
+namespace loopdetect {
+
+class VocabularyAccess {
+ public:
+  static int& branching(Vocabulary& v) { return v.branching_; }
+  static int& levels(Vocabulary& v) { return v.levels_; }
+  static WeightingType& weighting(Vocabulary& v) { return v.weighting_; }
+  static ScoringType& scoring(Vocabulary& v) { return v.scoring_; }
+  static std::vector<Descriptor256>& descriptors(Vocabulary& v) { return v.descriptors_; }
+  static std::vector<NodeId>& parent(Vocabulary& v) { return v.parent_; }
+  static std::vector<NodeId>& first_child(Vocabulary& v) { return v.first_child_; }
+  static std::vector<std::uint16_t>& child_count(Vocabulary& v) { return v.child_count_; }
+  static std::vector<WordId>& node_word(Vocabulary& v) { return v.node_word_; }
+  static std::vector<NodeId>& word_node(Vocabulary& v) { return v.word_node_; }
+  static std::vector<double>& word_weight(Vocabulary& v) { return v.word_weight_; }
+  // Checks the breadth-first layout (children contiguous and after their parent, parent links
+  // consistent, words bijective with leaves) and derives depths and the checksum. FormatError
+  // prefixed with `source` when the arrays are inconsistent.
+  static void Validate(Vocabulary& v, const std::string& source);
+};
+
+}  // namespace loopdetect
+
+namespace loopdetect::internal {
+
+// Format readers and writers (one file each in loopdetect/vocabulary/).
+Vocabulary ReadBinaryVocabulary(const std::string& path);
+void WriteBinaryVocabulary(const Vocabulary& vocabulary, const std::string& path);
+Vocabulary ReadOrbVocText(const std::string& path);
+void WriteOrbVocText(const Vocabulary& vocabulary, const std::string& path);
+Vocabulary ReadDbow2Yaml(const std::string& path);
+void WriteDbow2Yaml(const Vocabulary& vocabulary, const std::string& path);
+
+// The first bytes of our binary format.
+extern const char kVocabularyMagic[8];
+
+}  // namespace loopdetect::internal
