@@ -72,6 +72,9 @@ if(LOOPDETECT_BUILD_TESTS)
     LOOPDETECT_CLI_PATH="$<TARGET_FILE:loopdetect_cli>")
   include(GoogleTest)
   gtest_discover_tests(loopdetect_tests DISCOVERY_TIMEOUT 60)
+  add_test(NAME InstalledPackageWorksWithFindPackage
+    COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test -P ${PROJECT_SOURCE_DIR}/test/consumer/run_consumer_test.cmake)
 endif()
 
 # Installation + exported package so that find_package(loopdetect) works for a SLAM project.

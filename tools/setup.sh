@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Installs the Debian packages loopdetect needs, only those missing (idempotent).
+# Usage: bash tools/setup.sh        (uses sudo when not root)
+set -euo pipefail
+packages=(build-essential cmake pkg-config libopencv-dev libeigen3-dev libceres-dev libyaml-cpp-dev
+          libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev zlib1g-dev)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#packages[@]} packages already installed" >&2
+  exit 0
+fi
+sudo=""
+[ "$(id -u)" -eq 0 ] || sudo="sudo"
+echo "setup: installing ${missing[*]}" >&2
+$sudo apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}" >&2

@@ -1,0 +1,147 @@
+// loopdetect vocab train | convert | info
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+#include "loopdetect/core/parallel.h"
+#include "loopdetect/errors.h"
+#include "loopdetect/features.h"
+#include "loopdetect/vocabulary.h"
+#include "tools/commands.h"
+#include "tools/image_list.h"
+#include "tools/progress_bar.h"
+
+namespace loopdetect::cli {
+namespace {
+
+struct TrainArgs {
+  std::vector<std::string> image_folders;
+  int branching = 10;
+  int levels = 5;
+  int num_features = 1000;
+  int step = 1;
+  std::uint64_t seed = 0;
+  std::string weighting = "tf-idf";
+  std::string scoring = "l1";
+  int threads = 0;
+  bool clahe = false;
+  std::string out;
+};
+
+// Extracts descriptors of every image on all threads, one extractor per thread.
+std::vector<std::vector<Descriptor256>> ExtractAll(const std::vector<std::string>& images,
+                                                   const FeatureExtractorOptions& options, int threads) {
+  std::vector<std::vector<Descriptor256>> descriptors(images.size());
+  ProgressBar bar("features", images.size());
+  std::atomic<std::size_t> done{0};
+  internal::ParallelForChunks(images.size(), threads, 4, [&](std::size_t begin, std::size_t end) {
+    const FeatureExtractor extractor(options);
+    for (std::size_t i = begin; i < end; ++i) {
+      descriptors[i] = extractor.ExtractFromFile(images[i]).descriptors;
+      bar.Update(++done);
+    }
+  });
+  bar.Finish();
+  return descriptors;
+}
+
+int RunTrain(const TrainArgs& args) {
+  VocabularyTrainOptions options;
+  options.branching = args.branching;
+  options.levels = args.levels;
+  options.seed = args.seed;
+  options.weighting = ParseWeighting(args.weighting);
+  options.scoring = ParseScoring(args.scoring);
+  options.num_threads = args.threads;
+  options.Check();
+  FeatureExtractorOptions feature_options;
+  feature_options.num_features = args.num_features;
+  feature_options.clahe = args.clahe;
+  feature_options.Check();
+  if (args.step < 1) throw InvalidArgumentError("--step must be >= 1");
+
+  std::vector<std::string> images;
+  for (const std::string& folder : args.image_folders) {
+    const std::vector<std::string> listed = ListImages(folder);
+    for (std::size_t i = 0; i < listed.size(); i += static_cast<std::size_t>(args.step)) images.push_back(listed[i]);
+  }
+  std::cerr << "training on " << images.size() << " images, k=" << options.branching << " L=" << options.levels << "\n";
+  const auto descriptors = ExtractAll(images, feature_options, internal::ResolveThreads(args.threads));
+  std::size_t total = 0;
+  for (const auto& d : descriptors) total += d.size();
+  ProgressBar bar("k-means ", total * static_cast<std::size_t>(options.levels));
+  const auto start = std::chrono::steady_clock::now();
+  const Vocabulary vocabulary = Vocabulary::Train(descriptors, options, [&](std::size_t done, std::size_t) { bar.Update(done); });
+  bar.Finish();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  vocabulary.Save(args.out);
+  std::cout << "vocabulary: " << args.out << "\n"
+            << "images: " << images.size() << "\n"
+            << "descriptors: " << total << "\n"
+            << "words: " << vocabulary.num_words() << "\n"
+            << "nodes: " << vocabulary.num_nodes() << "\n"
+            << "training_seconds: " << seconds << "\n";
+  return kExitOk;
+}
+
+int RunInfo(const std::string& path) {
+  const Vocabulary v = Vocabulary::Load(path);
+  char checksum[32];
+  std::snprintf(checksum, sizeof(checksum), "%016llx", static_cast<unsigned long long>(v.checksum()));
+  int max_depth = 0;
+  for (NodeId n = 0; n < v.num_nodes(); ++n) max_depth = std::max(max_depth, v.depth(n));
+  std::cout << "file: " << path << "\n"
+            << "k: " << v.branching() << "\n"
+            << "L: " << v.levels() << "\n"
+            << "words: " << v.num_words() << "\n"
+            << "nodes: " << v.num_nodes() << "\n"
+            << "max_depth: " << max_depth << "\n"
+            << "weighting: " << ToString(v.weighting()) << "\n"
+            << "scoring: " << ToString(v.scoring()) << "\n"
+            << "descriptor: orb-256\n"
+            << "checksum: " << checksum << "\n";
+  return kExitOk;
+}
+
+int RunConvert(const std::string& in, const std::string& out) {
+  const Vocabulary v = Vocabulary::Load(in);
+  v.Save(out);
+  std::cout << "converted " << in << " -> " << out << " (" << v.num_words() << " words)\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddVocabCommands(CLI::App& app, Action* action) {
+  CLI::App* vocab = app.add_subcommand("vocab", "Train, convert and inspect vocabularies");
+  vocab->require_subcommand(1);
+
+  auto train_args = std::make_shared<TrainArgs>();
+  CLI::App* train = vocab->add_subcommand("train", "Train a hierarchical k-means vocabulary on image folders");
+  train->add_option("--images", train_args->image_folders, "Folder of training images (repeatable)")->required()->check(CLI::ExistingDirectory);
+  train->add_option("--k", train_args->branching, "Branching factor")->capture_default_str();
+  train->add_option("--levels,-L", train_args->levels, "Depth of the tree")->capture_default_str();
+  train->add_option("--features", train_args->num_features, "ORB features per image")->capture_default_str();
+  train->add_option("--step", train_args->step, "Use every N-th image of each folder")->capture_default_str();
+  train->add_option("--seed", train_args->seed, "Seed of k-means++")->capture_default_str();
+  train->add_option("--weighting", train_args->weighting, "tf-idf, tf, idf or binary")->capture_default_str();
+  train->add_option("--scoring", train_args->scoring, "l1, l2, chi-square, kl, bhattacharyya or dot-product")->capture_default_str();
+  train->add_option("--threads", train_args->threads, "Worker threads (0 = all cores)")->capture_default_str();
+  train->add_flag("--clahe", train_args->clahe, "Equalise images with CLAHE before ORB");
+  train->add_option("--out", train_args->out, "Output file: .ldv (binary), .txt (ORBvoc), .yml[.gz] (DBoW2)")->required();
+  train->callback([action, train_args] { *action = [train_args] { return RunTrain(*train_args); }; });
+
+  auto convert_in = std::make_shared<std::string>();
+  auto convert_out = std::make_shared<std::string>();
+  CLI::App* convert = vocab->add_subcommand("convert", "Convert between vocabulary formats (by extension)");
+  convert->add_option("in", *convert_in, "Input vocabulary (.ldv, ORBvoc .txt, DBoW2 .yml/.yml.gz)")->required();
+  convert->add_option("out", *convert_out, "Output vocabulary (.ldv, .txt, .yml, .yml.gz)")->required();
+  convert->callback([action, convert_in, convert_out] { *action = [convert_in, convert_out] { return RunConvert(*convert_in, *convert_out); }; });
+
+  auto info_file = std::make_shared<std::string>();
+  CLI::App* info = vocab->add_subcommand("info", "Print a vocabulary's parameters");
+  info->add_option("file", *info_file, "Vocabulary file")->required();
+  info->callback([action, info_file] { *action = [info_file] { return RunInfo(*info_file); }; });
+}
+
+}  // namespace loopdetect::cli
