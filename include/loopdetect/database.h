@@ -1,0 +1,80 @@
+// Incrementally grown image database: an inverted index (word -> postings of frame + weight,
+// each word's postings contiguous and in frame order) for queries whose cost is the postings
+// they touch, and the direct index (FeatureVector) of every frame for geometric verification.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "loopdetect/bow_vector.h"
+#include "loopdetect/vocabulary.h"
+
+namespace loopdetect {
+namespace internal {
+class BinaryReader;
+class BinaryWriter;
+}  // namespace internal
+
+using FrameId = std::uint32_t;
+
+struct QueryResult {
+  FrameId frame = 0;
+  double score = 0.0;  // the vocabulary's scoring of query vs frame (1 = identical)
+
+  friend bool operator==(const QueryResult& a, const QueryResult& b) { return a.frame == b.frame && a.score == b.score; }
+};
+
+class Database {
+ public:
+  // `direct_index_levels_up`: level of the direct index, counted up from the leaves (0 = words;
+  // DLoopDetector uses 2 on a 6-level tree). The vocabulary must outlive nothing: it is shared.
+  Database(std::shared_ptr<const Vocabulary> vocabulary, int direct_index_levels_up);
+
+  // Appends a frame; returns its id (0, 1, 2, ... in order of addition).
+  FrameId Add(const BowVector& bow, const FeatureVector& direct_index);
+  // Transforms the descriptors with the database's vocabulary and level, then adds them.
+  FrameId Add(const std::vector<Descriptor256>& descriptors);
+
+  // The `max_results` frames with id <= `max_frame` that share a word with `bow`, best score
+  // first (ties: lower frame id first). Frames sharing no word (score 0) are never returned.
+  // Not safe concurrently with Add or another Query on the same database (it reuses a buffer).
+  std::vector<QueryResult> Query(const BowVector& bow, int max_results, std::int64_t max_frame) const;
+
+  std::size_t size() const { return direct_index_.size(); }
+  std::size_t num_postings() const { return num_postings_; }
+  const Vocabulary& vocabulary() const { return *vocabulary_; }
+  const std::shared_ptr<const Vocabulary>& shared_vocabulary() const { return vocabulary_; }
+  int direct_index_levels_up() const { return direct_index_levels_up_; }
+  const FeatureVector& direct_index(FrameId frame) const { return direct_index_[frame]; }
+  // Rebuilt from the inverted index (weights as stored, i.e. rounded to float).
+  BowVector bow(FrameId frame) const;
+
+  // Binary file: magic "LDDB", version, vocabulary checksum, level, frames, then per frame its
+  // bag of words and direct index, then a checksum. Written atomically. Load refuses a file made
+  // with another vocabulary (FormatError naming the file and both checksums).
+  void Save(const std::string& path) const;
+  static Database Load(const std::string& path, std::shared_ptr<const Vocabulary> vocabulary);
+  // The body of the file, for files that embed a database (the detector's checkpoint).
+  void Serialize(internal::BinaryWriter* out) const;
+  static Database Deserialize(internal::BinaryReader* in, std::shared_ptr<const Vocabulary> vocabulary);
+
+ private:
+  struct Posting {
+    FrameId frame;
+    float weight;
+  };
+  std::shared_ptr<const Vocabulary> vocabulary_;
+  int direct_index_levels_up_;
+  std::vector<std::vector<Posting>> postings_;  // per word, frames ascending
+  std::vector<std::vector<WordId>> frame_words_;  // per frame, its words (to rebuild its vector)
+  std::vector<FeatureVector> direct_index_;
+  std::size_t num_postings_ = 0;
+  // Query scratch: dense score per frame + the frames touched, reset after each query.
+  mutable std::vector<double> accumulated_;
+  mutable std::vector<FrameId> touched_;
+  mutable std::vector<std::uint8_t> is_touched_;
+};
+
+}  // namespace loopdetect

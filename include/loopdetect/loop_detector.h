@@ -1,0 +1,143 @@
+// The online loop detector (DLoopDetector semantics by default, with opt-in improvements).
+//
+// Thread safety: Process() and Save() must be called from one thread at a time (the SLAM
+// front end's). While Process() runs, any number of other threads may call num_frames(),
+// result(), loops() and stats(): they read a snapshot guarded by a shared mutex and never see a
+// half-written frame. Everything else (database(), features()) is for the processing thread only.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <shared_mutex>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+
+#include "loopdetect/camera.h"
+#include "loopdetect/database.h"
+#include "loopdetect/features.h"
+#include "loopdetect/geometric_verification.h"
+#include "loopdetect/islands.h"
+#include "loopdetect/vocabulary.h"
+
+namespace loopdetect {
+
+enum class DetectionStatus {
+  kLoop,                    // verified loop: match is set
+  kCloseMatchesOnly,        // every frame in the database is within dislocal of the query
+  kNoDatabaseResults,       // no older frame shares a word with the query
+  kLowExpectedScore,        // score against the previous frame below min_nss_factor
+  kLowScores,               // no result with normalised score >= alpha
+  kNoIsland,                // no island long enough
+  kNoTemporalConsistency,   // fewer than k consistent previous queries
+  kFailedGeometry,          // verification rejected every candidate
+};
+const char* ToString(DetectionStatus status);  // "loop", "close_matches_only", ...
+
+struct LoopDetectorOptions {
+  // Direct-index level for verification, counted up from the leaves (DLoopDetector: 2 on L=6;
+  // 0 matches only features of the same word: fast, fewer matches).
+  int direct_index_levels_up = 2;
+  // Database results kept per query before thresholds (DLoopDetector: 50).
+  int max_db_results = 50;
+  // Normalise scores by the score of the query against the previous frame ("expected score").
+  bool use_nss = true;
+  // Skip the frame when the expected score is below this (it is then uninformative).
+  double min_nss_factor = 0.005;
+  // Minimum normalised score of a database result. Lower: more candidates, more verification.
+  double alpha = 0.3;
+  // Frames closer in time than this to the query are never candidates, seconds.
+  double dislocal_s = 2.0;
+  // When >= 0, exclude the last `dislocal_frames` frames instead (sequences without times).
+  int dislocal_frames = -1;
+  IslandOptions islands;
+  // Consecutive consistent queries required before verification: entries > k (DLoopDetector: 3).
+  int k = 3;
+  // Islands of consecutive queries are consistent when within this many frames (DLoopDetector: 3).
+  int max_distance_between_groups = 3;
+  // Queries further apart than this many frames restart the window (DLoopDetector: 2).
+  int max_distance_between_queries = 2;
+  GeometricVerificationOptions verification;
+  // Improvement (1 = DLoopDetector: verify only the island's best-scoring frame). With N > 1 the
+  // N best-scoring frames of the island are verified and the one with most inliers is the match:
+  // it is the geometrically closest view, which turns "right street, frame 4-10 m away" into the
+  // right frame, at the cost of up to N verifications per candidate loop.
+  int verify_candidates = 1;
+
+  void Check() const;  // InvalidArgumentError listing every bad field
+};
+
+struct StageTimes {
+  double features_ms = 0.0;      // ORB extraction (0 when features were given)
+  double transform_ms = 0.0;     // bag of words + direct index
+  double query_ms = 0.0;         // database query
+  double islands_ms = 0.0;       // thresholds, islands and temporal consistency
+  double verification_ms = 0.0;  // geometric verification (all candidates)
+  double total_ms = 0.0;
+};
+
+struct DetectionResult {
+  DetectionStatus status = DetectionStatus::kCloseMatchesOnly;
+  FrameId query = 0;
+  double timestamp_s = 0.0;
+  std::int64_t match = -1;      // the matched frame when status == kLoop, else -1
+  std::int64_t candidate = -1;  // best candidate considered (island best / verified), -1 if none
+  double score = 0.0;           // raw score of the candidate
+  double expected_score = 0.0;  // score of the query against the previous frame
+  double nss = 0.0;             // score / expected_score (or score when use_nss is off)
+  std::int64_t island_first = -1;
+  std::int64_t island_last = -1;
+  double island_score = 0.0;
+  int consistent_entries = 0;
+  int num_features = 0;
+  int candidates_verified = 0;
+  GeometricVerificationResult verification;  // of the candidate; default when not verified
+  StageTimes times;
+};
+
+struct DetectorStats {
+  std::size_t frames = 0;
+  std::size_t loops = 0;
+  std::size_t postings = 0;
+};
+
+class LoopDetector {
+ public:
+  LoopDetector(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& options,
+               const FeatureExtractorOptions& feature_options = {}, std::optional<CameraIntrinsics> intrinsics = std::nullopt);
+  ~LoopDetector();
+  LoopDetector(LoopDetector&&) noexcept;
+  LoopDetector& operator=(LoopDetector&&) noexcept;
+
+  // Extracts ORB features and processes them. Timestamps must not decrease.
+  DetectionResult Process(const cv::Mat& image, double timestamp_s);
+  // Processes already extracted features (e.g. from the SLAM front end, or extracted on another
+  // thread: see `loopdetect run`, which extracts frame t+1 while frame t is processed).
+  DetectionResult Process(Features features, double timestamp_s, double features_ms = 0.0);
+
+  // Readable from any thread (see the header comment).
+  std::size_t num_frames() const;
+  DetectionResult result(FrameId frame) const;  // std::out_of_range for an unknown frame
+  std::vector<DetectionResult> loops() const;
+  DetectorStats stats() const;
+
+  // Checkpoint: database, features, temporal window, results. Loading and continuing gives exactly
+  // the results of a run that never stopped. Atomic write. Load refuses another vocabulary.
+  void Save(const std::string& path) const;
+  static LoopDetector Load(const std::string& path, std::shared_ptr<const Vocabulary> vocabulary,
+                           const LoopDetectorOptions& options, const FeatureExtractorOptions& feature_options = {},
+                           std::optional<CameraIntrinsics> intrinsics = std::nullopt);
+
+  const LoopDetectorOptions& options() const;
+  const Database& database() const;
+  const Features& features(FrameId frame) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace loopdetect

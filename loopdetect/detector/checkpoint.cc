@@ -1,0 +1,173 @@
+// LoopDetector checkpoints: everything Process() depends on, so that a run loaded from a
+// checkpoint continues exactly as if it had never stopped.
+//   magic "LDCKPT\r\n", version, database body, per frame (timestamp, keypoints, descriptors),
+//   the previous frame's bag of words (full precision), the temporal window, every result.
+#include <type_traits>
+
+#include "loopdetect/core/binary_io.h"
+#include "loopdetect/core/file_util.h"
+#include "loopdetect/detector/loop_detector_impl.h"
+#include "loopdetect/errors.h"
+
+namespace loopdetect {
+namespace {
+
+const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
+constexpr std::uint32_t kCheckpointVersion = 1;
+
+static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
+static_assert(std::is_trivially_copyable<FeatureMatch>::value, "matches are written raw");
+
+void PutMatrix(internal::BinaryWriter* out, const Eigen::Matrix3d& m) { out->PutBytes(m.data(), sizeof(double) * 9); }
+void GetMatrix(internal::BinaryReader* in, Eigen::Matrix3d* m) { in->GetBytes(m->data(), sizeof(double) * 9); }
+
+void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
+  out->Put<std::int32_t>(static_cast<std::int32_t>(r.status));
+  out->Put(r.query);
+  out->Put(r.timestamp_s);
+  out->Put(r.match);
+  out->Put(r.candidate);
+  out->Put(r.score);
+  out->Put(r.expected_score);
+  out->Put(r.nss);
+  out->Put(r.island_first);
+  out->Put(r.island_last);
+  out->Put(r.island_score);
+  out->Put<std::int32_t>(r.consistent_entries);
+  out->Put<std::int32_t>(r.num_features);
+  out->Put<std::int32_t>(r.candidates_verified);
+  const GeometricVerificationResult& v = r.verification;
+  out->Put<std::uint8_t>(v.verified);
+  out->Put<std::int32_t>(static_cast<std::int32_t>(v.status));
+  out->Put<std::int32_t>(v.num_matches);
+  out->Put<std::int32_t>(v.num_inliers);
+  PutMatrix(out, v.fundamental);
+  out->PutVector(v.inliers);
+  out->Put<std::uint8_t>(v.has_pose);
+  PutMatrix(out, v.essential);
+  PutMatrix(out, v.rotation);
+  out->PutBytes(v.translation.data(), sizeof(double) * 3);
+  out->Put(v.pose_initial_cost);
+  out->Put(v.pose_final_cost);
+  out->Put<std::int32_t>(v.pose_iterations);
+  out->Put<std::int32_t>(v.pose_num_cheiral);
+  out->Put(r.times);
+}
+
+DetectionResult GetResult(internal::BinaryReader* in) {
+  DetectionResult r;
+  const auto status = in->Get<std::int32_t>();
+  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kFailedGeometry)) in->Fail("invalid detection status");
+  r.status = static_cast<DetectionStatus>(status);
+  r.query = in->Get<FrameId>();
+  r.timestamp_s = in->Get<double>();
+  r.match = in->Get<std::int64_t>();
+  r.candidate = in->Get<std::int64_t>();
+  r.score = in->Get<double>();
+  r.expected_score = in->Get<double>();
+  r.nss = in->Get<double>();
+  r.island_first = in->Get<std::int64_t>();
+  r.island_last = in->Get<std::int64_t>();
+  r.island_score = in->Get<double>();
+  r.consistent_entries = in->Get<std::int32_t>();
+  r.num_features = in->Get<std::int32_t>();
+  r.candidates_verified = in->Get<std::int32_t>();
+  GeometricVerificationResult& v = r.verification;
+  v.verified = in->Get<std::uint8_t>() != 0;
+  const auto vstatus = in->Get<std::int32_t>();
+  if (vstatus < 0 || vstatus > static_cast<std::int32_t>(VerificationStatus::kSkipped)) in->Fail("invalid verification status");
+  v.status = static_cast<VerificationStatus>(vstatus);
+  v.num_matches = in->Get<std::int32_t>();
+  v.num_inliers = in->Get<std::int32_t>();
+  GetMatrix(in, &v.fundamental);
+  v.inliers = in->GetVector<FeatureMatch>();
+  v.has_pose = in->Get<std::uint8_t>() != 0;
+  GetMatrix(in, &v.essential);
+  GetMatrix(in, &v.rotation);
+  in->GetBytes(v.translation.data(), sizeof(double) * 3);
+  v.pose_initial_cost = in->Get<double>();
+  v.pose_final_cost = in->Get<double>();
+  v.pose_iterations = in->Get<std::int32_t>();
+  v.pose_num_cheiral = in->Get<std::int32_t>();
+  r.times = in->Get<StageTimes>();
+  return r;
+}
+
+}  // namespace
+
+void LoopDetector::Save(const std::string& path) const {
+  const Impl& d = *impl_;
+  internal::BinaryWriter out;
+  d.database.Serialize(&out);
+  out.Put<std::uint64_t>(d.frame_features.size());
+  for (std::size_t f = 0; f < d.frame_features.size(); ++f) {
+    out.Put(d.timestamps[f]);
+    out.Put<std::int32_t>(d.frame_features[f].image_width);
+    out.Put<std::int32_t>(d.frame_features[f].image_height);
+    out.PutVector(d.frame_features[f].keypoints);
+    out.PutVector(d.frame_features[f].descriptors);
+  }
+  // Word and weight arrays apart: BowEntry has padding bytes, which would make files differ.
+  std::vector<WordId> words;
+  std::vector<double> weights;
+  for (const BowEntry& e : d.last_bow.entries) {
+    words.push_back(e.word);
+    weights.push_back(e.weight);
+  }
+  out.PutVector(words);
+  out.PutVector(weights);
+  out.Put(d.window.state());
+  {
+    std::shared_lock<std::shared_mutex> lock(d.results_mutex);
+    out.Put<std::uint64_t>(d.results.size());
+    for (const DetectionResult& r : d.results) PutResult(&out, r);
+  }
+  internal::WriteFileAtomically(path, internal::SealFile(kCheckpointMagic, kCheckpointVersion, out.buffer()));
+}
+
+LoopDetector LoopDetector::Load(const std::string& path, std::shared_ptr<const Vocabulary> vocabulary,
+                                const LoopDetectorOptions& options, const FeatureExtractorOptions& feature_options,
+                                std::optional<CameraIntrinsics> intrinsics) {
+  const std::string content = internal::ReadFile(path);
+  internal::BinaryReader in = internal::OpenSealedFile(content, path, kCheckpointMagic, kCheckpointVersion, "checkpoint");
+  LoopDetector detector(vocabulary, options, feature_options, intrinsics);
+  Impl& d = *detector.impl_;
+  d.database = Database::Deserialize(&in, vocabulary);
+  if (d.database.direct_index_levels_up() != options.direct_index_levels_up)
+    in.Fail("checkpoint has direct index level " + std::to_string(d.database.direct_index_levels_up()) +
+            ", the options ask for " + std::to_string(options.direct_index_levels_up));
+  const auto frames = in.Get<std::uint64_t>();
+  if (frames != d.database.size()) in.Fail("frame count differs from the database's");
+  for (std::uint64_t f = 0; f < frames; ++f) {
+    d.timestamps.push_back(in.Get<double>());
+    if (f > 0 && !(d.timestamps[f] >= d.timestamps[f - 1])) in.Fail("timestamps decrease at frame " + std::to_string(f));
+    Features features;
+    features.image_width = in.Get<std::int32_t>();
+    features.image_height = in.Get<std::int32_t>();
+    features.keypoints = in.GetVector<Keypoint>();
+    features.descriptors = in.GetVector<Descriptor256>();
+    if (features.keypoints.size() != features.descriptors.size()) in.Fail("frame " + std::to_string(f) + ": keypoints and descriptors differ in number");
+    for (std::uint32_t index : d.database.direct_index(static_cast<FrameId>(f)).feature_indices)
+      if (index >= features.size()) in.Fail("frame " + std::to_string(f) + ": direct index names a missing feature");
+    d.frame_features.push_back(std::move(features));
+  }
+  const auto words = in.GetVector<WordId>();
+  const auto weights = in.GetVector<double>();
+  if (words.size() != weights.size()) in.Fail("previous bag of words is inconsistent");
+  for (std::size_t i = 0; i < words.size(); ++i) {
+    if (words[i] >= vocabulary->num_words()) in.Fail("previous bag of words names an unknown word");
+    d.last_bow.entries.push_back({words[i], weights[i]});
+  }
+  d.window.set_state(in.Get<TemporalWindow::State>());
+  const auto results = in.Get<std::uint64_t>();
+  if (results != frames) in.Fail("result count differs from the frame count");
+  for (std::uint64_t f = 0; f < results; ++f) {
+    d.results.push_back(GetResult(&in));
+    d.num_loops += d.results.back().status == DetectionStatus::kLoop;
+  }
+  d.num_postings = d.database.num_postings();
+  if (in.remaining() != 0) in.Fail("trailing bytes after the checkpoint");
+  return detector;
+}
+
+}  // namespace loopdetect

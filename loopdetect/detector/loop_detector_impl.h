@@ -1,0 +1,51 @@
+// Internal state of LoopDetector, shared by the processing code and the checkpoint code.
+#pragma once
+
+#include <algorithm>
+#include <optional>
+#include <shared_mutex>
+#include <vector>
+
+#include "loopdetect/loop_detector.h"
+
+namespace loopdetect {
+
+struct LoopDetector::Impl {
+  Impl(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& o, const FeatureExtractorOptions& fo,
+       std::optional<CameraIntrinsics> k)
+      : options((o.Check(), o)),
+        extractor(fo),
+        database(std::move(vocabulary), o.direct_index_levels_up),
+        verifier(o.verification),
+        window(o.max_distance_between_groups, o.max_distance_between_queries),
+        intrinsics(k) {}
+
+  // Last frame id a query at `timestamp` may match (-1: none).
+  std::int64_t LastEligibleFrame(FrameId query, double timestamp) const {
+    if (options.dislocal_frames >= 0) return static_cast<std::int64_t>(query) - options.dislocal_frames - 1;
+    // timestamps ascend: binary search for the last frame strictly older than dislocal.
+    auto it = std::lower_bound(timestamps.begin(), timestamps.end(), timestamp - options.dislocal_s);
+    return static_cast<std::int64_t>(it - timestamps.begin()) - 1;
+  }
+
+  void Detect(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r);
+  void VerifyIsland(const Island& island, const FeatureVector& fv, const Features& features, double factor,
+                    DetectionResult* r);
+
+  LoopDetectorOptions options;
+  FeatureExtractor extractor;
+  Database database;
+  GeometricVerifier verifier;
+  TemporalWindow window;
+  std::optional<CameraIntrinsics> intrinsics;
+  std::vector<Features> frame_features;
+  std::vector<double> timestamps;
+  BowVector last_bow;
+
+  mutable std::shared_mutex results_mutex;
+  std::vector<DetectionResult> results;
+  std::size_t num_loops = 0;
+  std::size_t num_postings = 0;
+};
+
+}  // namespace loopdetect
