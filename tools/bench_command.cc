@@ -1,6 +1,170 @@
-// loopdetect bench: placeholder until the benchmark suite lands.
+// loopdetect bench: timings of the vocabulary stages, each beside a baseline measured in the
+// same run (medians of several repeats; read the ratios, the machines are noisy).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <sstream>
+
+#include "loopdetect/core/file_util.h"
+#include "loopdetect/core/random.h"
+#include "loopdetect/vocabulary.h"
+#include "loopdetect/vocabulary/vocabulary_access.h"
+#include "tools/bench_baselines.h"
 #include "tools/commands.h"
 
 namespace loopdetect::cli {
-void AddBenchCommand(CLI::App&, Action*) {}
+namespace {
+
+struct BenchArgs {
+  int repeats = 5;
+  int levels = 6;
+  int train_descriptors = 300000;
+  int train_levels = 5;
+  bool skip_training = false;
+  std::string out;
+  std::string scratch = "";
+};
+
+double MedianMs(int repeats, const std::function<void()>& body) {
+  std::vector<double> times;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = std::chrono::steady_clock::now();
+    body();
+    times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::sort(times.begin(), times.end());
+  return times[times.size() / 2];
+}
+
+struct Row {
+  std::string name;
+  double ours_ms;
+  std::string baseline_name;
+  double baseline_ms;
+};
+
+// Descriptors near random leaves (about 20 of 256 bits flipped), like real ORB descriptors that
+// fall into a trained vocabulary's words.
+std::vector<Descriptor256> QueryDescriptors(const Vocabulary& v, std::size_t count, std::uint64_t seed) {
+  internal::Random rng(seed);
+  std::vector<Descriptor256> out;
+  for (std::size_t i = 0; i < count; ++i) {
+    Descriptor256 d = v.node_descriptor(v.node_of_word(static_cast<WordId>(rng.Below(v.num_words()))));
+    for (int f = 0; f < 20; ++f) {
+      const int bit = static_cast<int>(rng.Below(256));
+      d.words[bit >> 6] ^= std::uint64_t{1} << (bit & 63);
+    }
+    out.push_back(d);
+  }
+  return out;
+}
+
+std::vector<std::vector<Descriptor256>> TrainingSet(std::size_t total, std::uint64_t seed) {
+  internal::Random rng(seed);
+  std::vector<Descriptor256> prototypes(20000);
+  for (auto& p : prototypes)
+    for (auto& w : p.words) w = rng.Next();
+  std::vector<std::vector<Descriptor256>> images(total / 1000);
+  for (auto& image : images) {
+    for (int i = 0; i < 1000; ++i) {
+      Descriptor256 d = prototypes[rng.Below(prototypes.size())];
+      for (int f = 0; f < 30; ++f) {
+        const int bit = static_cast<int>(rng.Below(256));
+        d.words[bit >> 6] ^= std::uint64_t{1} << (bit & 63);
+      }
+      image.push_back(d);
+    }
+  }
+  return images;
+}
+
+int RunBench(const BenchArgs& args) {
+  namespace fs = std::filesystem;
+  const std::string scratch = args.scratch.empty() ? (fs::temp_directory_path() / "loopdetect_bench").string() : args.scratch;
+  fs::create_directories(scratch);
+  std::vector<Row> rows;
+  std::ostringstream json;
+  json << "{\n";
+
+  std::cerr << "bench: building a k=10, L=" << args.levels << " vocabulary\n";
+  const Vocabulary vocabulary = internal::MakeSyntheticVocabulary(10, args.levels, 1);
+  const auto queries = QueryDescriptors(vocabulary, 1000, 2);
+  {
+    const bench::PointerTreeVocabulary pointer_tree(vocabulary);
+    BowVector bow;
+    const double ours = MedianMs(args.repeats * 20, [&] { bow = vocabulary.Transform(queries); });
+    BowVector bow_di;
+    FeatureVector fv;
+    const double ours_di = MedianMs(args.repeats * 20, [&] { vocabulary.Transform(queries, 2, &bow_di, &fv); });
+    std::map<WordId, double> baseline_bow;
+    const double baseline = MedianMs(args.repeats * 20, [&] { baseline_bow = pointer_tree.Transform(queries); });
+    if (baseline_bow.size() != bow.size()) std::cerr << "bench: warning: baseline and ours disagree on the words\n";
+    rows.push_back({"transform 1000 descriptors (bag of words)", ours, "pointer tree (DBoW2 layout)", baseline});
+    rows.push_back({"transform 1000 descriptors (+ direct index)", ours_di, "pointer tree (DBoW2 layout)", baseline});
+  }
+  const std::string ldv = scratch + "/bench.ldv";
+  const std::string txt = scratch + "/bench_orbvoc.txt";
+  vocabulary.Save(ldv);
+  {
+    const double ours = MedianMs(args.repeats, [&] { Vocabulary::Load(ldv); });
+    const double floor = MedianMs(args.repeats, [&] { bench::ReadAllBytes(ldv); });
+    rows.push_back({"load .ldv (" + std::to_string(fs::file_size(ldv) >> 20) + " MiB)", ours, "read the bytes only", floor});
+  }
+  {
+    double export_ms = MedianMs(1, [&] { vocabulary.Save(txt); });
+    const double ours = MedianMs(std::max(1, args.repeats / 2), [&] { Vocabulary::Load(txt); });
+    const double baseline = MedianMs(1, [&] { bench::ParseOrbVocWithStreams(txt); });
+    rows.push_back({"import ORBvoc.txt (" + std::to_string(fs::file_size(txt) >> 20) + " MiB)", ours, "getline + stringstream (DBoW2 way)", baseline});
+    rows.push_back({"export ORBvoc.txt", export_ms, "-", 0.0});
+  }
+  if (!args.skip_training) {
+    std::cerr << "bench: training k=10, L=" << args.train_levels << " on " << args.train_descriptors << " descriptors, 1 then 2 threads\n";
+    const auto images = TrainingSet(static_cast<std::size_t>(args.train_descriptors), 3);
+    VocabularyTrainOptions o;
+    o.branching = 10;
+    o.levels = args.train_levels;
+    o.num_threads = 1;
+    Vocabulary one, two;
+    const double one_ms = MedianMs(1, [&] { one = Vocabulary::Train(images, o); });
+    o.num_threads = 2;
+    const double two_ms = MedianMs(1, [&] { two = Vocabulary::Train(images, o); });
+    if (!(one == two)) std::cerr << "bench: warning: thread counts gave different vocabularies\n";
+    rows.push_back({"train k=10 L=" + std::to_string(args.train_levels) + ", 2 threads", two_ms, "same, 1 thread", one_ms});
+  }
+  fs::remove(ldv);
+  fs::remove(txt);
+
+  std::printf("%-48s %12s   %-36s %12s %8s\n", "benchmark (median)", "ours ms", "baseline", "base ms", "ratio");
+  bool first = true;
+  for (const Row& r : rows) {
+    const double ratio = r.baseline_ms > 0 ? r.ours_ms / r.baseline_ms : 0.0;
+    std::printf("%-48s %12.3f   %-36s %12.3f %8.3f\n", r.name.c_str(), r.ours_ms, r.baseline_name.c_str(), r.baseline_ms, ratio);
+    json << (first ? "" : ",\n") << "  \"" << r.name << "\": {\"ours_ms\": " << r.ours_ms << ", \"baseline\": \"" << r.baseline_name
+         << "\", \"baseline_ms\": " << r.baseline_ms << ", \"ratio\": " << ratio << "}";
+    first = false;
+  }
+  json << "\n}\n";
+  if (!args.out.empty()) internal::WriteFileAtomically(args.out, json.str());
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddBenchCommand(CLI::App& app, Action* action) {
+  auto args = std::make_shared<BenchArgs>();
+  CLI::App* bench = app.add_subcommand("bench", "Benchmark the vocabulary stages against baselines in the same run");
+  bench->add_option("--repeats", args->repeats, "Repeats per measurement (median reported)")->capture_default_str()->check(CLI::PositiveNumber);
+  bench->add_option("--levels", args->levels, "Depth of the k=10 benchmark vocabulary")->capture_default_str()->check(CLI::Range(1, 7));
+  bench->add_option("--train-descriptors", args->train_descriptors, "Descriptors for the training benchmark")->capture_default_str()->check(CLI::PositiveNumber);
+  bench->add_option("--train-levels", args->train_levels, "Depth for the training benchmark")->capture_default_str()->check(CLI::Range(1, 8));
+  bench->add_flag("--skip-training", args->skip_training, "Skip the training benchmark");
+  bench->add_option("--scratch", args->scratch, "Folder for temporary files");
+  bench->add_option("--out", args->out, "Also write the results as JSON to this file");
+  bench->callback([action, args] { *action = [args] { return RunBench(*args); }; });
+}
+
 }  // namespace loopdetect::cli

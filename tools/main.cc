@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "loopdetect 0.1.0");
   Action action;
   AddVocabCommands(app, &action);
+  AddRunCommand(app, &action);
   AddBenchCommand(app, &action);
   try {
     app.parse(argc, argv);

@@ -1,0 +1,67 @@
+// The YAML configuration of a run (`loopdetect run --config FILE`): every option of every stage,
+// with DLoopDetector's defaults. Keys are "section.name" (e.g. detector.alpha); `--set
+// section.name=value` overrides a key after the file is read.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "loopdetect/dataset.h"
+#include "loopdetect/errors.h"
+#include "loopdetect/features.h"
+#include "loopdetect/ground_truth.h"
+#include "loopdetect/loop_detector.h"
+#include "loopdetect/vocabulary.h"
+
+namespace loopdetect {
+
+// Every problem of a configuration at once, one per line of what().
+class ConfigError : public FormatError {
+ public:
+  ConfigError(const std::string& source, std::vector<std::string> problems);
+  const std::vector<std::string>& problems() const { return problems_; }
+
+ private:
+  std::vector<std::string> problems_;
+};
+
+struct VocabularyConfig {
+  // Vocabulary file (.ldv, ORBvoc .txt, DBoW2 .yml[.gz]); empty = train one on the sequence
+  // itself first ("full indexing", as the seed evaluations did).
+  std::string file;
+  // Training of that in-sequence vocabulary.
+  VocabularyTrainOptions train;
+  // Train on every train_step-th frame (DLoopDetector baseline: 3).
+  int train_step = 3;
+};
+
+struct RunConfig {
+  DatasetOptions dataset;
+  FeatureExtractorOptions features;
+  VocabularyConfig vocabulary;
+  LoopDetectorOptions detector;
+  GroundTruthOptions ground_truth;
+  // External ground truth ("row col" pair list); empty = derive it from the poses.
+  std::string ground_truth_pairs;
+  // Extract frame t+1 on a second thread while frame t is queried and verified (same results).
+  bool pipelined = true;
+};
+
+// Reads `path` (YAML mapping of sections), then applies `overrides` ("key=value"), then checks
+// every value. ConfigError listing every unknown key, wrong type and out-of-range value.
+RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>& overrides = {});
+// Defaults, then overrides (no file).
+RunConfig MakeRunConfig(const std::vector<std::string>& overrides, const std::string& source = "--set");
+
+// Applies "key=value" to `config`; ConfigError for an unknown key or a value of the wrong type.
+void SetConfigValue(RunConfig* config, const std::string& key, const std::string& value, const std::string& source);
+// Current value of a key as text (ConfigError for an unknown key).
+std::string GetConfigValue(const RunConfig& config, const std::string& key);
+// All keys in a fixed order.
+std::vector<std::string> ConfigKeys();
+// The whole configuration as YAML (every key, current values): written next to the results.
+std::string ConfigToYaml(const RunConfig& config);
+// InvalidArgument problems of every options struct, as ConfigError lines.
+void CheckRunConfig(const RunConfig& config, const std::string& source);
+
+}  // namespace loopdetect

@@ -1,0 +1,437 @@
+#include "loopdetect/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <functional>
+#include <map>
+#include <sstream>
+
+namespace loopdetect {
+namespace {
+
+// One configuration key bound to one field: parse from text, print as text.
+struct Binding {
+  std::string key;
+  std::function<void(RunConfig&, const std::string&)> set;  // throws InvalidArgumentError
+  std::function<std::string(const RunConfig&)> get;
+};
+
+std::string Trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t");
+  const auto e = s.find_last_not_of(" \t");
+  return b == std::string::npos ? "" : s.substr(b, e - b + 1);
+}
+
+long long ParseInteger(const std::string& text) {
+  long long v = 0;
+  const std::string t = Trim(text);
+  const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+  if (ec != std::errc() || ptr != t.data() + t.size() || t.empty()) throw InvalidArgumentError("expected an integer, got '" + text + "'");
+  return v;
+}
+
+double ParseReal(const std::string& text) {
+  const std::string t = Trim(text);
+  char* end = nullptr;
+  const double v = std::strtod(t.c_str(), &end);
+  if (t.empty() || end != t.c_str() + t.size() || !std::isfinite(v)) throw InvalidArgumentError("expected a finite number, got '" + text + "'");
+  return v;
+}
+
+bool ParseBool(const std::string& text) {
+  const std::string t = Trim(text);
+  if (t == "true" || t == "yes" || t == "on" || t == "1" || t == "True") return true;
+  if (t == "false" || t == "no" || t == "off" || t == "0" || t == "False") return false;
+  throw InvalidArgumentError("expected true or false, got '" + text + "'");
+}
+
+std::string FormatReal(double v) {
+  std::ostringstream out;
+  out.precision(17);
+  out << v;
+  return out.str();
+}
+
+template <typename T>
+Binding BindInt(const std::string& key, T RunConfig::*section, int T::*field) {
+  return {key,
+          [=](RunConfig& c, const std::string& v) {
+            const long long x = ParseInteger(v);
+            if (x < INT32_MIN || x > INT32_MAX) throw InvalidArgumentError("integer out of range: " + v);
+            (c.*section).*field = static_cast<int>(x);
+          },
+          [=](const RunConfig& c) { return std::to_string((c.*section).*field); }};
+}
+
+template <typename T, typename F>
+Binding BindNumber(const std::string& key, T RunConfig::*section, F T::*field) {
+  return {key, [=](RunConfig& c, const std::string& v) { (c.*section).*field = static_cast<F>(ParseReal(v)); },
+          [=](const RunConfig& c) { return FormatReal(static_cast<double>((c.*section).*field)); }};
+}
+
+template <typename T>
+Binding BindBool(const std::string& key, T RunConfig::*section, bool T::*field) {
+  return {key, [=](RunConfig& c, const std::string& v) { (c.*section).*field = ParseBool(v); },
+          [=](const RunConfig& c) { return std::string((c.*section).*field ? "true" : "false"); }};
+}
+
+template <typename T>
+Binding BindString(const std::string& key, T RunConfig::*section, std::string T::*field) {
+  return {key, [=](RunConfig& c, const std::string& v) { (c.*section).*field = v; },
+          [=](const RunConfig& c) { return (c.*section).*field; }};
+}
+
+// Generic accessor-based binding for nested fields and enums.
+Binding Bind(const std::string& key, std::function<void(RunConfig&, const std::string&)> set,
+             std::function<std::string(const RunConfig&)> get) {
+  return {key, std::move(set), std::move(get)};
+}
+
+const char* PoseFormatName(PoseFormat f) {
+  switch (f) {
+    case PoseFormat::kKitti: return "kitti";
+    case PoseFormat::kTum: return "tum";
+    case PoseFormat::kCsv: return "csv";
+  }
+  return "kitti";
+}
+
+std::vector<Binding> MakeBindings() {
+  using D = DatasetOptions;
+  using F = FeatureExtractorOptions;
+  using L = LoopDetectorOptions;
+  using G = GroundTruthOptions;
+  std::vector<Binding> b;
+  // dataset
+  b.push_back(Bind("dataset.type", [](RunConfig& c, const std::string& v) { c.dataset.type = ParseDatasetType(Trim(v)); },
+                   [](const RunConfig& c) { return std::string(DatasetTypeName(c.dataset.type)); }));
+  b.push_back(BindString("dataset.root", &RunConfig::dataset, &D::root));
+  b.push_back(BindString("dataset.sequence", &RunConfig::dataset, &D::sequence));
+  b.push_back(BindString("dataset.kitti_camera", &RunConfig::dataset, &D::kitti_camera));
+  b.push_back(Bind("dataset.newcollege_side",
+                   [](RunConfig& c, const std::string& v) { c.dataset.newcollege_side = ParseCameraSide(Trim(v)); },
+                   [](const RunConfig& c) { return std::string(CameraSideName(c.dataset.newcollege_side)); }));
+  b.push_back(BindString("dataset.newcollege_coordinates_file", &RunConfig::dataset, &D::newcollege_coordinates_file));
+  b.push_back(BindString("dataset.stlucia_video", &RunConfig::dataset, &D::stlucia_video));
+  b.push_back(BindString("dataset.stlucia_frames_folder", &RunConfig::dataset, &D::stlucia_frames_folder));
+  b.push_back(BindString("dataset.stlucia_gps_file", &RunConfig::dataset, &D::stlucia_gps_file));
+  auto gps_column = [&](const std::string& name, int CsvColumns::*field) {
+    b.push_back(Bind("dataset.stlucia_gps_" + name,
+                     [field](RunConfig& c, const std::string& v) { c.dataset.stlucia_gps_columns.*field = static_cast<int>(ParseInteger(v)); },
+                     [field](const RunConfig& c) { return std::to_string(c.dataset.stlucia_gps_columns.*field); }));
+    b.push_back(Bind("dataset.csv_" + name,
+                     [field](RunConfig& c, const std::string& v) { c.dataset.csv_columns.*field = static_cast<int>(ParseInteger(v)); },
+                     [field](const RunConfig& c) { return std::to_string(c.dataset.csv_columns.*field); }));
+  };
+  gps_column("header_lines", &CsvColumns::header_lines);
+  gps_column("time_column", &CsvColumns::time_column);
+  gps_column("x_column", &CsvColumns::x_column);
+  gps_column("y_column", &CsvColumns::y_column);
+  gps_column("z_column", &CsvColumns::z_column);
+  b.push_back(BindString("dataset.poses_file", &RunConfig::dataset, &D::poses_file));
+  b.push_back(Bind("dataset.pose_format", [](RunConfig& c, const std::string& v) { c.dataset.pose_format = ParsePoseFormat(Trim(v)); },
+                   [](const RunConfig& c) { return std::string(PoseFormatName(c.dataset.pose_format)); }));
+  b.push_back(BindString("dataset.times_file", &RunConfig::dataset, &D::times_file));
+  b.push_back(BindBool("dataset.timestamps_from_filenames", &RunConfig::dataset, &D::timestamps_from_filenames));
+  b.push_back(BindNumber("dataset.pose_time_tolerance_s", &RunConfig::dataset, &D::pose_time_tolerance_s));
+  b.push_back(BindNumber("dataset.default_frame_interval_s", &RunConfig::dataset, &D::default_frame_interval_s));
+  b.push_back(BindBool("dataset.skip_unreadable_frames", &RunConfig::dataset, &D::skip_unreadable_frames));
+  b.push_back(BindInt("dataset.start", &RunConfig::dataset, &D::start));
+  b.push_back(BindInt("dataset.stride", &RunConfig::dataset, &D::stride));
+  b.push_back(BindInt("dataset.max_frames", &RunConfig::dataset, &D::max_frames));
+  auto intrinsic = [&](const std::string& name, double CameraIntrinsics::*field) {
+    b.push_back(Bind("dataset.intrinsics_" + name,
+                     [field](RunConfig& c, const std::string& v) { c.dataset.intrinsics.*field = ParseReal(v); },
+                     [field](const RunConfig& c) { return FormatReal(c.dataset.intrinsics.*field); }));
+  };
+  intrinsic("fx", &CameraIntrinsics::fx);
+  intrinsic("fy", &CameraIntrinsics::fy);
+  intrinsic("cx", &CameraIntrinsics::cx);
+  intrinsic("cy", &CameraIntrinsics::cy);
+  // features
+  b.push_back(BindInt("features.num_features", &RunConfig::features, &F::num_features));
+  b.push_back(BindNumber("features.scale_factor", &RunConfig::features, &F::scale_factor));
+  b.push_back(BindInt("features.num_levels", &RunConfig::features, &F::num_levels));
+  b.push_back(BindInt("features.fast_threshold", &RunConfig::features, &F::fast_threshold));
+  b.push_back(BindInt("features.edge_threshold", &RunConfig::features, &F::edge_threshold));
+  b.push_back(BindInt("features.patch_size", &RunConfig::features, &F::patch_size));
+  b.push_back(Bind("features.score",
+                   [](RunConfig& c, const std::string& v) {
+                     const std::string t = Trim(v);
+                     if (t == "harris") c.features.score = OrbScore::kHarris;
+                     else if (t == "fast") c.features.score = OrbScore::kFast;
+                     else throw InvalidArgumentError("expected harris or fast, got '" + v + "'");
+                   },
+                   [](const RunConfig& c) { return std::string(c.features.score == OrbScore::kHarris ? "harris" : "fast"); }));
+  b.push_back(BindBool("features.clahe", &RunConfig::features, &F::clahe));
+  b.push_back(BindNumber("features.clahe_clip_limit", &RunConfig::features, &F::clahe_clip_limit));
+  b.push_back(BindInt("features.clahe_tiles", &RunConfig::features, &F::clahe_tiles));
+  // vocabulary
+  b.push_back(BindString("vocabulary.file", &RunConfig::vocabulary, &VocabularyConfig::file));
+  b.push_back(BindInt("vocabulary.train_step", &RunConfig::vocabulary, &VocabularyConfig::train_step));
+  b.push_back(Bind("vocabulary.k", [](RunConfig& c, const std::string& v) { c.vocabulary.train.branching = static_cast<int>(ParseInteger(v)); },
+                   [](const RunConfig& c) { return std::to_string(c.vocabulary.train.branching); }));
+  b.push_back(Bind("vocabulary.levels", [](RunConfig& c, const std::string& v) { c.vocabulary.train.levels = static_cast<int>(ParseInteger(v)); },
+                   [](const RunConfig& c) { return std::to_string(c.vocabulary.train.levels); }));
+  b.push_back(Bind("vocabulary.weighting", [](RunConfig& c, const std::string& v) { c.vocabulary.train.weighting = ParseWeighting(Trim(v)); },
+                   [](const RunConfig& c) { return ToString(c.vocabulary.train.weighting); }));
+  b.push_back(Bind("vocabulary.scoring", [](RunConfig& c, const std::string& v) { c.vocabulary.train.scoring = ParseScoring(Trim(v)); },
+                   [](const RunConfig& c) { return ToString(c.vocabulary.train.scoring); }));
+  b.push_back(Bind("vocabulary.seed", [](RunConfig& c, const std::string& v) {
+                     const long long s = ParseInteger(v);
+                     if (s < 0) throw InvalidArgumentError("seed must be >= 0");
+                     c.vocabulary.train.seed = static_cast<std::uint64_t>(s); },
+                   [](const RunConfig& c) { return std::to_string(c.vocabulary.train.seed); }));
+  b.push_back(Bind("vocabulary.max_iterations",
+                   [](RunConfig& c, const std::string& v) { c.vocabulary.train.max_iterations = static_cast<int>(ParseInteger(v)); },
+                   [](const RunConfig& c) { return std::to_string(c.vocabulary.train.max_iterations); }));
+  // detector
+  b.push_back(BindInt("detector.direct_index_levels_up", &RunConfig::detector, &L::direct_index_levels_up));
+  b.push_back(BindInt("detector.max_db_results", &RunConfig::detector, &L::max_db_results));
+  b.push_back(BindBool("detector.use_nss", &RunConfig::detector, &L::use_nss));
+  b.push_back(BindNumber("detector.min_nss_factor", &RunConfig::detector, &L::min_nss_factor));
+  b.push_back(BindNumber("detector.alpha", &RunConfig::detector, &L::alpha));
+  b.push_back(BindNumber("detector.dislocal_s", &RunConfig::detector, &L::dislocal_s));
+  b.push_back(BindInt("detector.dislocal_frames", &RunConfig::detector, &L::dislocal_frames));
+  b.push_back(Bind("detector.max_intragroup_gap",
+                   [](RunConfig& c, const std::string& v) { c.detector.islands.max_intragroup_gap = static_cast<int>(ParseInteger(v)); },
+                   [](const RunConfig& c) { return std::to_string(c.detector.islands.max_intragroup_gap); }));
+  b.push_back(Bind("detector.min_matches_per_group",
+                   [](RunConfig& c, const std::string& v) { c.detector.islands.min_matches_per_group = static_cast<int>(ParseInteger(v)); },
+                   [](const RunConfig& c) { return std::to_string(c.detector.islands.min_matches_per_group); }));
+  b.push_back(BindInt("detector.k", &RunConfig::detector, &L::k));
+  b.push_back(BindInt("detector.max_distance_between_groups", &RunConfig::detector, &L::max_distance_between_groups));
+  b.push_back(BindInt("detector.max_distance_between_queries", &RunConfig::detector, &L::max_distance_between_queries));
+  b.push_back(BindInt("detector.verify_candidates", &RunConfig::detector, &L::verify_candidates));
+  // verification
+  auto& bv = b;
+  auto vint = [&](const std::string& name, int GeometricVerificationOptions::*field) {
+    bv.push_back(Bind("verification." + name,
+                      [field](RunConfig& c, const std::string& v) { c.detector.verification.*field = static_cast<int>(ParseInteger(v)); },
+                      [field](const RunConfig& c) { return std::to_string(c.detector.verification.*field); }));
+  };
+  auto vreal = [&](const std::string& name, double GeometricVerificationOptions::*field) {
+    bv.push_back(Bind("verification." + name, [field](RunConfig& c, const std::string& v) { c.detector.verification.*field = ParseReal(v); },
+                      [field](const RunConfig& c) { return FormatReal(c.detector.verification.*field); }));
+  };
+  auto vbool = [&](const std::string& name, bool GeometricVerificationOptions::*field) {
+    bv.push_back(Bind("verification." + name, [field](RunConfig& c, const std::string& v) { c.detector.verification.*field = ParseBool(v); },
+                      [field](const RunConfig& c) { return std::string(c.detector.verification.*field ? "true" : "false"); }));
+  };
+  b.push_back(Bind("verification.method",
+                   [](RunConfig& c, const std::string& v) { c.detector.verification.method = ParseMatchingMethod(Trim(v)); },
+                   [](const RunConfig& c) { return ToString(c.detector.verification.method); }));
+  vint("max_hamming", &GeometricVerificationOptions::max_hamming);
+  vreal("ratio", &GeometricVerificationOptions::ratio);
+  vbool("mutual", &GeometricVerificationOptions::mutual);
+  vreal("ransac_threshold_px", &GeometricVerificationOptions::ransac_threshold_px);
+  vreal("ransac_confidence", &GeometricVerificationOptions::ransac_confidence);
+  vint("ransac_max_iterations", &GeometricVerificationOptions::ransac_max_iterations);
+  b.push_back(Bind("verification.seed", [](RunConfig& c, const std::string& v) {
+                     const long long s = ParseInteger(v);
+                     if (s < 0) throw InvalidArgumentError("seed must be >= 0");
+                     c.detector.verification.seed = static_cast<std::uint64_t>(s); },
+                   [](const RunConfig& c) { return std::to_string(c.detector.verification.seed); }));
+  vint("min_inliers", &GeometricVerificationOptions::min_inliers);
+  vbool("estimate_pose", &GeometricVerificationOptions::estimate_pose);
+  vint("ceres_max_iterations", &GeometricVerificationOptions::ceres_max_iterations);
+  vreal("pose_loss_scale_px", &GeometricVerificationOptions::pose_loss_scale_px);
+  // ground truth
+  b.push_back(BindNumber("ground_truth.radius_m", &RunConfig::ground_truth, &G::radius_m));
+  b.push_back(BindNumber("ground_truth.min_gap_s", &RunConfig::ground_truth, &G::min_gap_s));
+  b.push_back(BindNumber("ground_truth.min_travel_m", &RunConfig::ground_truth, &G::min_travel_m));
+  b.push_back(Bind("ground_truth.pairs_file", [](RunConfig& c, const std::string& v) { c.ground_truth_pairs = v; },
+                   [](const RunConfig& c) { return c.ground_truth_pairs; }));
+  // run
+  b.push_back(Bind("run.pipelined", [](RunConfig& c, const std::string& v) { c.pipelined = ParseBool(v); },
+                   [](const RunConfig& c) { return std::string(c.pipelined ? "true" : "false"); }));
+  return b;
+}
+
+const std::vector<Binding>& Bindings() {
+  static const std::vector<Binding> bindings = MakeBindings();
+  return bindings;
+}
+
+const Binding* FindBinding(const std::string& key) {
+  for (const Binding& b : Bindings())
+    if (b.key == key) return &b;
+  return nullptr;
+}
+
+// Flattens a YAML mapping into "a.b" -> scalar text, collecting structural problems.
+void Flatten(const YAML::Node& node, const std::string& prefix, std::vector<std::pair<std::string, std::string>>* out,
+             std::vector<std::string>* problems, std::map<std::string, int>* lines) {
+  for (const auto& item : node) {
+    const std::string name = item.first.as<std::string>();
+    const std::string key = prefix.empty() ? name : prefix + "." + name;
+    const YAML::Node& value = item.second;
+    (*lines)[key] = item.first.Mark().line + 1;
+    if (value.IsMap()) {
+      Flatten(value, key, out, problems, lines);
+    } else if (value.IsScalar()) {
+      out->emplace_back(key, value.Scalar());
+    } else if (value.IsNull()) {
+      out->emplace_back(key, "");
+    } else {
+      problems->push_back("line " + std::to_string((*lines)[key]) + ": " + key + ": expected a single value, not a list");
+    }
+  }
+}
+
+void ApplyOverrides(RunConfig* config, const std::vector<std::string>& overrides, std::vector<std::string>* problems) {
+  for (const std::string& o : overrides) {
+    const auto eq = o.find('=');
+    if (eq == std::string::npos) {
+      problems->push_back("--set " + o + ": expected key=value");
+      continue;
+    }
+    const std::string key = Trim(o.substr(0, eq));
+    const Binding* b = FindBinding(key);
+    if (!b) {
+      problems->push_back("--set " + key + ": unknown key");
+      continue;
+    }
+    try {
+      b->set(*config, o.substr(eq + 1));
+    } catch (const InvalidArgumentError& e) {
+      problems->push_back("--set " + key + ": " + e.what());
+    }
+  }
+}
+
+std::string JoinProblems(const std::string& source, const std::vector<std::string>& problems) {
+  std::string s = source + ": " + std::to_string(problems.size()) + " configuration error" + (problems.size() == 1 ? "" : "s");
+  for (const std::string& p : problems) s += "\n  " + p;
+  return s;
+}
+
+// Splits an InvalidArgumentError listing "a; b; c;" into single problems.
+void AddCheckProblems(const std::string& section, const std::function<void()>& check, std::vector<std::string>* problems) {
+  try {
+    check();
+  } catch (const InvalidArgumentError& e) {
+    std::string what = e.what();
+    const auto colon = what.find(':');
+    std::string list = colon == std::string::npos ? what : what.substr(colon + 1);
+    std::stringstream parts(list);
+    std::string part;
+    bool any = false;
+    while (std::getline(parts, part, ';')) {
+      part = Trim(part);
+      if (part.empty()) continue;
+      problems->push_back(section + ": " + part);
+      any = true;
+    }
+    if (!any) problems->push_back(section + ": " + what);
+  }
+}
+
+}  // namespace
+
+ConfigError::ConfigError(const std::string& source, std::vector<std::string> problems)
+    : FormatError(JoinProblems(source, problems)), problems_(std::move(problems)) {}
+
+void SetConfigValue(RunConfig* config, const std::string& key, const std::string& value, const std::string& source) {
+  const Binding* b = FindBinding(key);
+  if (!b) throw ConfigError(source, {key + ": unknown key"});
+  try {
+    b->set(*config, value);
+  } catch (const InvalidArgumentError& e) {
+    throw ConfigError(source, {key + ": " + e.what()});
+  }
+}
+
+std::string GetConfigValue(const RunConfig& config, const std::string& key) {
+  const Binding* b = FindBinding(key);
+  if (!b) throw ConfigError("config", {key + ": unknown key"});
+  return b->get(config);
+}
+
+std::vector<std::string> ConfigKeys() {
+  std::vector<std::string> keys;
+  for (const Binding& b : Bindings()) keys.push_back(b.key);
+  return keys;
+}
+
+std::string ConfigToYaml(const RunConfig& config) {
+  std::string out;
+  std::string section;
+  for (const Binding& b : Bindings()) {
+    const auto dot = b.key.find('.');
+    const std::string s = b.key.substr(0, dot);
+    if (s != section) {
+      out += s + ":\n";
+      section = s;
+    }
+    YAML::Emitter value;
+    value << b.get(config);
+    out += "  " + b.key.substr(dot + 1) + ": " + value.c_str() + "\n";
+  }
+  return out;
+}
+
+void CheckRunConfig(const RunConfig& config, const std::string& source) {
+  std::vector<std::string> problems;
+  AddCheckProblems("dataset", [&] { config.dataset.Check(); }, &problems);
+  AddCheckProblems("features", [&] { config.features.Check(); }, &problems);
+  AddCheckProblems("vocabulary", [&] { config.vocabulary.train.Check(); }, &problems);
+  if (config.vocabulary.train_step < 1) problems.push_back("vocabulary: train_step must be >= 1");
+  AddCheckProblems("detector", [&] {
+    LoopDetectorOptions o = config.detector;
+    o.verification = GeometricVerificationOptions{};  // checked on its own below
+    o.Check();
+  }, &problems);
+  AddCheckProblems("verification", [&] { config.detector.verification.Check(); }, &problems);
+  AddCheckProblems("ground_truth", [&] { config.ground_truth.Check(); }, &problems);
+  if (!problems.empty()) throw ConfigError(source, problems);
+}
+
+RunConfig MakeRunConfig(const std::vector<std::string>& overrides, const std::string& source) {
+  RunConfig config;
+  std::vector<std::string> problems;
+  ApplyOverrides(&config, overrides, &problems);
+  if (!problems.empty()) throw ConfigError(source, problems);
+  CheckRunConfig(config, source);
+  return config;
+}
+
+RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>& overrides) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw IoError(path + ": cannot open configuration file");
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path, {"line " + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg});
+  }
+  if (!root.IsMap() && !root.IsNull()) throw ConfigError(path, {"expected a mapping of sections (dataset:, detector:, ...)"});
+  std::vector<std::pair<std::string, std::string>> values;
+  std::vector<std::string> problems;
+  std::map<std::string, int> lines;
+  if (root.IsMap()) Flatten(root, "", &values, &problems, &lines);
+  RunConfig config;
+  for (const auto& [key, value] : values) {
+    const Binding* b = FindBinding(key);
+    const std::string where = "line " + std::to_string(lines[key]) + ": " + key;
+    if (!b) {
+      problems.push_back(where + ": unknown key");
+      continue;
+    }
+    try {
+      b->set(config, value);
+    } catch (const InvalidArgumentError& e) {
+      problems.push_back(where + ": " + e.what());
+    }
+  }
+  // Relative dataset and vocabulary paths are taken from the working directory (documented).
+  ApplyOverrides(&config, overrides, &problems);
+  if (!problems.empty()) throw ConfigError(path, problems);
+  CheckRunConfig(config, path);
+  return config;
+}
+
+}  // namespace loopdetect

@@ -1,0 +1,200 @@
+// loopdetect run: the main job. Replays a dataset through the detector and writes loops.csv,
+// metrics.json (when the ground truth is known), timing.json, config.yaml and a summary.
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <iostream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "loopdetect/config.h"
+#include "loopdetect/core/file_util.h"
+#include "loopdetect/core/parallel.h"
+#include "loopdetect/dataset.h"
+#include "loopdetect/ground_truth.h"
+#include "loopdetect/loop_detector.h"
+#include "loopdetect/metrics.h"
+#include "tools/commands.h"
+#include "tools/progress_bar.h"
+#include "tools/run_outputs.h"
+
+namespace loopdetect::cli {
+namespace {
+
+struct RunArgs {
+  std::string config;
+  std::string dataset_root;
+  std::string sequence;
+  std::string vocabulary;
+  std::vector<std::string> sets;
+  std::string out;
+};
+
+double MillisecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const Dataset& dataset, const std::string& out_dir) {
+  std::vector<std::size_t> frames;
+  for (std::size_t i = 0; i < dataset.size(); i += static_cast<std::size_t>(config.vocabulary.train_step)) frames.push_back(i);
+  std::cerr << "no vocabulary file given: training a k=" << config.vocabulary.train.branching
+            << " L=" << config.vocabulary.train.levels << " vocabulary on " << frames.size()
+            << " frames of the sequence itself (every " << config.vocabulary.train_step << ")\n";
+  std::vector<std::vector<Descriptor256>> descriptors(frames.size());
+  {
+    ProgressBar bar("vocab features", frames.size());
+    std::atomic<std::size_t> done{0};
+    internal::ParallelForChunks(frames.size(), internal::ResolveThreads(config.vocabulary.train.num_threads), 4,
+                                [&](std::size_t begin, std::size_t end) {
+                                  const FeatureExtractor extractor(config.features);
+                                  for (std::size_t i = begin; i < end; ++i) {
+                                    descriptors[i] = extractor.Extract(dataset.LoadImage(frames[i])).descriptors;
+                                    bar.Update(++done);
+                                  }
+                                });
+  }
+  std::size_t total = 0;
+  for (const auto& d : descriptors) total += d.size();
+  ProgressBar bar("vocab k-means", total * static_cast<std::size_t>(config.vocabulary.train.levels));
+  auto vocabulary = std::make_shared<Vocabulary>(
+      Vocabulary::Train(descriptors, config.vocabulary.train, [&](std::size_t done, std::size_t) { bar.Update(done); }));
+  bar.Finish();
+  vocabulary->Save(out_dir + "/vocabulary.ldv");
+  std::cerr << "vocabulary: " << vocabulary->num_words() << " words, saved to " << out_dir << "/vocabulary.ldv\n";
+  return vocabulary;
+}
+
+// Extracts features on a second thread, at most two frames ahead of the detector.
+class FeaturePipeline {
+ public:
+  FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded)
+      : dataset_(dataset), extractor_(options), threaded_(threaded) {
+    if (threaded_) worker_ = std::thread([this] { Produce(); });
+  }
+  ~FeaturePipeline() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    if (worker_.joinable()) worker_.join();
+  }
+  struct Item {
+    Features features;
+    double ms = 0.0;
+  };
+  // Features of frame i (frames are requested in order).
+  Item Next(std::size_t i) {
+    if (!threaded_) return Extract(i);
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return !queue_.empty() || error_; });
+    if (queue_.empty()) std::rethrow_exception(error_);
+    Item item = std::move(queue_.front());
+    queue_.pop_front();
+    changed_.notify_all();
+    return item;
+  }
+
+ private:
+  Item Extract(std::size_t i) {
+    const auto start = std::chrono::steady_clock::now();
+    Item item;
+    const cv::Mat image = dataset_.LoadImage(i);
+    try {
+      item.features = extractor_.Extract(image);
+    } catch (const InvalidArgumentError& e) {
+      throw IoError(dataset_.frame(i).image_path + ": " + e.what());
+    }
+    item.ms = MillisecondsSince(start);
+    return item;
+  }
+  void Produce() {
+    try {
+      for (std::size_t i = 0; i < dataset_.size(); ++i) {
+        Item item = Extract(i);
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [&] { return queue_.size() < 2 || stop_; });
+        if (stop_) return;
+        queue_.push_back(std::move(item));
+        changed_.notify_all();
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      error_ = std::current_exception();
+      changed_.notify_all();
+    }
+  }
+  const Dataset& dataset_;
+  const FeatureExtractor extractor_;
+  const bool threaded_;
+  std::thread worker_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<Item> queue_;
+  std::exception_ptr error_;
+  bool stop_ = false;
+};
+
+int RunDetector(const RunArgs& args) {
+  std::vector<std::string> overrides;
+  if (!args.dataset_root.empty()) overrides.push_back("dataset.root=" + args.dataset_root);
+  if (!args.sequence.empty()) overrides.push_back("dataset.sequence=" + args.sequence);
+  if (!args.vocabulary.empty()) overrides.push_back("vocabulary.file=" + args.vocabulary);
+  overrides.insert(overrides.end(), args.sets.begin(), args.sets.end());
+  const RunConfig config = LoadRunConfig(args.config, overrides);
+  std::filesystem::create_directories(args.out);
+  const auto wall_start = std::chrono::steady_clock::now();
+
+  const Dataset dataset = Dataset::Open(config.dataset);
+  for (const std::string& w : dataset.warnings()) std::cerr << "warning: " << w << "\n";
+  if (dataset.size() == 0) throw IoError(config.dataset.root + ": the dataset has no frames");
+  std::cerr << "dataset: " << dataset.size() << " frames from " << config.dataset.root << "\n";
+
+  std::shared_ptr<const Vocabulary> vocabulary;
+  if (config.vocabulary.file.empty()) {
+    vocabulary = TrainOnSequence(config, dataset, args.out);
+  } else {
+    vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
+  }
+
+  LoopDetector detector(vocabulary, config.detector, config.features, dataset.intrinsics());
+  std::vector<DetectionResult> results;
+  results.reserve(dataset.size());
+  {
+    FeaturePipeline pipeline(dataset, config.features, config.pipelined);
+    ProgressBar bar("detect", dataset.size());
+    std::size_t loops = 0;
+    for (std::size_t i = 0; i < dataset.size(); ++i) {
+      FeaturePipeline::Item item = pipeline.Next(i);
+      results.push_back(detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms));
+      loops += results.back().status == DetectionStatus::kLoop;
+      bar.Update(i + 1);
+    }
+    bar.Finish();
+  }
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+
+  RunOutputs outputs = WriteRunOutputs(args.out, config, dataset, results);
+  PrintRunSummary(std::cout, config, dataset, results, outputs, wall_s);
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddRunCommand(CLI::App& app, Action* action) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* run = app.add_subcommand("run", "Detect loops along a dataset and score them against the ground truth");
+  run->add_option("--config", args->config, "YAML configuration (see config/)")->required()->check(CLI::ExistingFile);
+  run->add_option("--dataset-root", args->dataset_root, "Overrides dataset.root");
+  run->add_option("--sequence", args->sequence, "Overrides dataset.sequence (KITTI)");
+  run->add_option("--vocab", args->vocabulary, "Overrides vocabulary.file");
+  run->add_option("--set", args->sets, "Overrides any key: --set detector.alpha=0.4 (repeatable)");
+  run->add_option("--out", args->out, "Output folder")->required();
+  run->callback([action, args] { *action = [args] { return RunDetector(*args); }; });
+}
+
+}  // namespace loopdetect::cli

@@ -1,0 +1,142 @@
+#include "tools/run_outputs.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+#include <ostream>
+#include <sstream>
+
+#include "loopdetect/core/file_util.h"
+
+namespace loopdetect::cli {
+namespace {
+
+std::string Format(const char* fmt, double v) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), fmt, v);
+  return buffer;
+}
+
+std::int64_t DatasetIndex(const Dataset& dataset, std::int64_t position) {
+  return position < 0 ? -1 : dataset.frame(static_cast<std::size_t>(position)).index;
+}
+
+std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>& results) {
+  std::ostringstream csv;
+  csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
+         "consistent_entries,matches,features,total_ms\n";
+  for (const DetectionResult& r : results) {
+    csv << dataset.frame(r.query).index << ',' << Format("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
+        << DatasetIndex(dataset, r.match) << ',' << Format("%.6g", r.score) << ',' << Format("%.6g", r.nss) << ','
+        << r.verification.num_inliers << ',' << DatasetIndex(dataset, r.candidate) << ',' << Format("%.6g", r.expected_score)
+        << ',' << DatasetIndex(dataset, r.island_first) << ',' << DatasetIndex(dataset, r.island_last) << ','
+        << r.consistent_entries << ',' << r.verification.num_matches << ',' << r.num_features << ','
+        << Format("%.3f", r.times.total_ms) << '\n';
+  }
+  return csv.str();
+}
+
+std::string MetricsJson(const DetectionMetrics& m, const std::string& source) {
+  std::ostringstream j;
+  j << "{\n  \"tp\": " << m.tp << ",\n  \"fp\": " << m.fp << ",\n  \"fn\": " << m.fn << ",\n  \"precision\": "
+    << Format("%.6f", m.precision) << ",\n  \"recall\": " << Format("%.6f", m.recall) << ",\n  \"f1\": " << Format("%.6f", m.f1)
+    << ",\n  \"frames\": " << m.frames << ",\n  \"gt_loop_frames\": " << m.gt_loop_frames << ",\n  \"ignored\": " << m.ignored
+    << ",\n  \"ground_truth\": \"" << source << "\"\n}\n";
+  return j.str();
+}
+
+std::string TimingJson(const std::vector<StageSummary>& stages, std::size_t frames) {
+  std::ostringstream j;
+  j << "{\n  \"frames\": " << frames;
+  for (const StageSummary& s : stages) {
+    j << ",\n  \"" << s.name << "\": {\"median_ms\": " << Format("%.4f", s.median_ms) << ", \"p95_ms\": " << Format("%.4f", s.p95_ms)
+      << ", \"mean_ms\": " << Format("%.4f", s.mean_ms) << "}";
+  }
+  j << "\n}\n";
+  return j.str();
+}
+
+}  // namespace
+
+std::optional<GroundTruth> BuildGroundTruth(const RunConfig& config, const Dataset& dataset, std::string* source) {
+  if (!config.ground_truth_pairs.empty()) {
+    *source = "pairs file " + config.ground_truth_pairs;
+    return GroundTruth::FromPairs(LoadGroundTruthPairs(config.ground_truth_pairs), dataset.frames(), config.ground_truth.min_gap_s);
+  }
+  if (!dataset.has_positions()) return std::nullopt;
+  *source = "poses: radius " + Format("%g", config.ground_truth.radius_m) + " m, min gap " +
+            Format("%g", config.ground_truth.min_gap_s) + " s, min travel " + Format("%g", config.ground_truth.min_travel_m) + " m";
+  return GroundTruth::FromPositions(dataset.frames(), config.ground_truth);
+}
+
+std::vector<std::pair<int, int>> DetectedPairs(const std::vector<DetectionResult>& results) {
+  std::vector<std::pair<int, int>> pairs;
+  for (const DetectionResult& r : results)
+    if (r.status == DetectionStatus::kLoop) pairs.emplace_back(static_cast<int>(r.query), static_cast<int>(r.match));
+  return pairs;
+}
+
+std::vector<StageSummary> SummariseStages(const std::vector<DetectionResult>& results) {
+  const std::vector<std::pair<std::string, double StageTimes::*>> stages = {
+      {"features", &StageTimes::features_ms},   {"transform", &StageTimes::transform_ms},
+      {"query", &StageTimes::query_ms},         {"islands_temporal", &StageTimes::islands_ms},
+      {"verification", &StageTimes::verification_ms}, {"total", &StageTimes::total_ms}};
+  std::vector<StageSummary> out;
+  for (const auto& [name, field] : stages) {
+    std::vector<double> v;
+    for (const DetectionResult& r : results) v.push_back(r.times.*field);
+    StageSummary s{name, 0, 0, 0};
+    if (!v.empty()) {
+      std::sort(v.begin(), v.end());
+      s.median_ms = v[v.size() / 2];
+      s.p95_ms = v[std::min(v.size() - 1, v.size() * 95 / 100)];
+      double sum = 0;
+      for (double x : v) sum += x;
+      s.mean_ms = sum / static_cast<double>(v.size());
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+RunOutputs WriteRunOutputs(const std::string& out_dir, const RunConfig& config, const Dataset& dataset,
+                           const std::vector<DetectionResult>& results) {
+  RunOutputs outputs;
+  internal::WriteFileAtomically(out_dir + "/loops.csv", LoopsCsv(dataset, results));
+  internal::WriteFileAtomically(out_dir + "/config.yaml", ConfigToYaml(config));
+  outputs.stages = SummariseStages(results);
+  internal::WriteFileAtomically(out_dir + "/timing.json", TimingJson(outputs.stages, results.size()));
+  if (auto gt = BuildGroundTruth(config, dataset, &outputs.ground_truth_source)) {
+    outputs.metrics = Evaluate(DetectedPairs(results), static_cast<int>(results.size()), *gt);
+    internal::WriteFileAtomically(out_dir + "/metrics.json", MetricsJson(*outputs.metrics, outputs.ground_truth_source));
+  }
+  return outputs;
+}
+
+void PrintRunSummary(std::ostream& out, const RunConfig& config, const Dataset& dataset,
+                     const std::vector<DetectionResult>& results, const RunOutputs& outputs, double wall_s) {
+  std::map<std::string, int> statuses;
+  for (const DetectionResult& r : results) ++statuses[ToString(r.status)];
+  out << "loopdetect run: " << results.size() << " frames of " << config.dataset.root << " (" << DatasetTypeName(config.dataset.type)
+      << ") in " << Format("%.1f", wall_s) << " s\n";
+  out << "  alpha " << config.detector.alpha << ", k " << config.detector.k << ", min inliers "
+      << config.detector.verification.min_inliers << ", verify candidates " << config.detector.verify_candidates << "\n";
+  out << "  statuses:";
+  for (const auto& [name, count] : statuses) out << " " << name << "=" << count;
+  out << "\n";
+  if (outputs.metrics) {
+    const DetectionMetrics& m = *outputs.metrics;
+    out << "  ground truth: " << outputs.ground_truth_source << "; " << m.gt_loop_frames << " frames with a true loop\n";
+    out << "  TP " << m.tp << "  FP " << m.fp << "  FN " << m.fn << "  ignored " << m.ignored << "\n";
+    out << "  precision " << Format("%.4f", m.precision) << "  recall " << Format("%.4f", m.recall) << "  F1 "
+        << Format("%.4f", m.f1) << "\n";
+  } else {
+    out << "  no ground truth (the dataset has no positions and no pairs file was given)\n";
+  }
+  out << "  per-frame ms (median / p95):";
+  for (const StageSummary& s : outputs.stages) out << " " << s.name << " " << Format("%.2f", s.median_ms) << "/" << Format("%.2f", s.p95_ms);
+  out << "\n";
+  (void)dataset;
+}
+
+}  // namespace loopdetect::cli

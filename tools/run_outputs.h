@@ -1,0 +1,45 @@
+// The files a run writes (loops.csv, metrics.json, timing.json, config.yaml) and its summary.
+#pragma once
+
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "loopdetect/config.h"
+#include "loopdetect/dataset.h"
+#include "loopdetect/loop_detector.h"
+#include "loopdetect/metrics.h"
+
+namespace loopdetect::cli {
+
+struct StageSummary {
+  std::string name;
+  double median_ms = 0.0;
+  double p95_ms = 0.0;
+  double mean_ms = 0.0;
+};
+
+struct RunOutputs {
+  std::optional<DetectionMetrics> metrics;  // when ground truth exists
+  std::string ground_truth_source;          // "poses (radius 4 m, ...)" or the pairs file
+  std::vector<StageSummary> stages;
+};
+
+// Ground truth for the dataset as the config asks: the external pair list when given, else from
+// the poses when the dataset has positions, else none.
+std::optional<GroundTruth> BuildGroundTruth(const RunConfig& config, const Dataset& dataset, std::string* source);
+
+// (query, match) frame positions of the loops, for Evaluate().
+std::vector<std::pair<int, int>> DetectedPairs(const std::vector<DetectionResult>& results);
+
+std::vector<StageSummary> SummariseStages(const std::vector<DetectionResult>& results);
+
+// Writes every output file atomically into `out_dir`.
+RunOutputs WriteRunOutputs(const std::string& out_dir, const RunConfig& config, const Dataset& dataset,
+                           const std::vector<DetectionResult>& results);
+
+void PrintRunSummary(std::ostream& out, const RunConfig& config, const Dataset& dataset,
+                     const std::vector<DetectionResult>& results, const RunOutputs& outputs, double wall_s);
+
+}  // namespace loopdetect::cli
