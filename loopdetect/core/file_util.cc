@@ -9,6 +9,7 @@
 #include <cstring>
 #include <sstream>
 
+#include "loopdetect/core/huge_pages.h"
 #include "loopdetect/errors.h"
 
 namespace loopdetect::internal {
@@ -21,7 +22,9 @@ std::string ReadFile(const std::string& path) {
     ::close(fd);
     throw IoError(path + ": not a regular file");
   }
-  std::string data(static_cast<std::size_t>(st.st_size), '\0');
+  std::string data;
+  ReserveHuge(&data, static_cast<std::size_t>(st.st_size));
+  data.resize(static_cast<std::size_t>(st.st_size));
   std::size_t done = 0;
   while (done < data.size()) {
     const ssize_t n = ::read(fd, data.data() + done, data.size() - done);

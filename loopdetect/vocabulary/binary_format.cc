@@ -13,6 +13,7 @@
 
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/file_util.h"
+#include "loopdetect/core/huge_pages.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
 
@@ -61,6 +62,7 @@ class Reader {
   }
   template <typename T>
   void ReadArray(std::vector<T>* v, std::uint64_t count) {
+    ReserveHuge(v, count);
     v->resize(count);
     Read(v->data(), count * sizeof(T));
     const std::uint64_t pad = Padded(count * sizeof(T)) - count * sizeof(T);
@@ -141,7 +143,7 @@ void WriteBinaryVocabulary(const Vocabulary& vocabulary, const std::string& path
   h.word_count = v.num_words();
   h.payload_bytes = PayloadBytes(h.node_count, h.word_count);
   std::string out;
-  out.reserve(sizeof(Header) + h.payload_bytes + 8);
+  ReserveHuge(&out, sizeof(Header) + h.payload_bytes + 8);
   out.append(reinterpret_cast<const char*>(&h), sizeof(h));
   AppendArray(&out, VocabularyAccess::descriptors(v));
   AppendArray(&out, VocabularyAccess::parent(v));

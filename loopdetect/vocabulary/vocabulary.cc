@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "loopdetect/core/checksum.h"
+#include "loopdetect/core/huge_pages.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
 
@@ -119,7 +120,11 @@ Vocabulary Vocabulary::FromNodes(int branching, int levels, WeightingType weight
   std::vector<std::uint32_t> order;  // breadth-first record indices
   order.reserve(n);
   order.push_back(static_cast<std::uint32_t>(root));
-  v.descriptors_.reserve(n);
+  internal::ReserveHuge(&v.descriptors_, n);
+  internal::ReserveHuge(&v.parent_, n);
+  internal::ReserveHuge(&v.first_child_, n);
+  internal::ReserveHuge(&v.child_count_, n);
+  internal::ReserveHuge(&v.node_word_, n);
   for (std::size_t pos = 0; pos < order.size(); ++pos) {
     const std::uint32_t rec = order[pos];
     const std::uint32_t count = child_offsets[rec + 1] - child_offsets[rec];
