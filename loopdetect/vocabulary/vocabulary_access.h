@@ -1,6 +1,7 @@
 // Internal access to Vocabulary's flat arrays for the file readers and the trainer.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "loopdetect/vocabulary.h"
@@ -37,6 +38,14 @@ Vocabulary ReadOrbVocText(const std::string& path);
 void WriteOrbVocText(const Vocabulary& vocabulary, const std::string& path);
 Vocabulary ReadDbow2Yaml(const std::string& path);
 void WriteDbow2Yaml(const Vocabulary& vocabulary, const std::string& path);
+
+// A complete k-ary tree of depth L (every leaf at depth L, k^L words) with pseudo-random
+// descriptors and weights, the same for the same arguments: a stand-in for a trained vocabulary in
+// benchmarks and tests (k = 10, L = 6 is the shape of ORB-SLAM's ORBvoc.txt: 1,111,111 nodes). Each
+// child's descriptor is its parent's with about a quarter of the bits flipped, so that walks are
+// coherent as in a trained tree; word weights are in [0.5, 10) (IDF-like), TF-IDF / L1.
+// InvalidArgumentError unless 2 <= k <= 255, 1 <= L <= 16 and the tree has at most 2^26 nodes.
+Vocabulary MakeSyntheticVocabulary(int k, int L, std::uint64_t seed);
 
 // The first bytes of our binary format.
 extern const char kVocabularyMagic[8];
