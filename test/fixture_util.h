@@ -1,0 +1,96 @@
+// Helpers for tests that read the fixture datasets in test/data/fixtures/ or break copies of them.
+#pragma once
+
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <initializer_list>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace loopdetect::test {
+
+inline std::string FixturePath(const std::string& relative) {
+  return std::string(LOOPDETECT_TEST_DATA_DIR) + "/fixtures/" + relative;
+}
+
+inline std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+inline void WriteText(const std::string& path, const std::string& content) {
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << content;
+}
+
+// A fresh folder under the system temp directory, removed with everything in it on destruction.
+class TempDir {
+ public:
+  TempDir() {
+    static std::atomic<int> counter{0};
+    path_ = (std::filesystem::temp_directory_path() /
+             ("loopdetect_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++)))
+                .string();
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+
+  const std::string& path() const { return path_; }
+  std::string operator/(const std::string& relative) const { return path_ + "/" + relative; }
+
+  // Copies fixtures/<fixture> (a folder) to <temp>/<fixture's last component> and returns it.
+  std::string CopyFixture(const std::string& fixture) const {
+    const std::string target = path_ + "/" + std::filesystem::path(fixture).filename().string();
+    std::filesystem::copy(FixturePath(fixture), target, std::filesystem::copy_options::recursive);
+    return target;
+  }
+
+ private:
+  std::string path_;
+};
+
+// Succeeds when `run` throws exactly an `E` whose message contains every one of `parts`.
+template <typename E>
+testing::AssertionResult ThrowsWith(const std::function<void()>& run, std::initializer_list<std::string> parts) {
+  try {
+    run();
+  } catch (const E& e) {
+    const std::string message = e.what();
+    for (const std::string& part : parts) {
+      if (message.find(part) == std::string::npos) {
+        return testing::AssertionFailure() << "message \"" << message << "\" lacks \"" << part << "\"";
+      }
+    }
+    return testing::AssertionSuccess() << message;
+  } catch (const std::exception& e) {
+    return testing::AssertionFailure() << "threw another type: " << e.what();
+  }
+  return testing::AssertionFailure() << "did not throw";
+}
+
+// True when some warning contains every one of `parts`.
+inline bool HasWarning(const std::vector<std::string>& warnings, std::initializer_list<std::string> parts) {
+  for (const std::string& w : warnings) {
+    bool all = true;
+    for (const std::string& p : parts) all = all && w.find(p) != std::string::npos;
+    if (all) return true;
+  }
+  return false;
+}
+
+}  // namespace loopdetect::test
