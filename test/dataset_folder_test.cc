@@ -3,7 +3,6 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "loopdetect/dataset.h"
 #include "loopdetect/dataset/file_listing.h"
@@ -179,15 +178,6 @@ TEST(FolderDataset, ColourImagesAsStoredOrGrey) {
 
 // ---- video ---------------------------------------------------------------------------------
 
-// Writes a 32x24 MJPG AVI whose frame k is grey 10 * (k + 1); false when no backend can.
-bool WriteVideo(const std::string& path, int n, double fps) {
-  cv::VideoWriter writer(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, cv::Size(32, 24), true);
-  if (!writer.isOpened()) return false;
-  for (int k = 0; k < n; ++k) writer.write(cv::Mat(24, 32, CV_8UC3, cv::Scalar::all(10 * (k + 1))));
-  writer.release();
-  return true;
-}
-
 int Grey(const cv::Mat& image) { return image.at<unsigned char>(12, 16); }
 
 DatasetOptions VideoOptions(const std::string& path) {
@@ -200,7 +190,7 @@ DatasetOptions VideoOptions(const std::string& path) {
 TEST(VideoDataset, FramesTimesAndSequentialDecoding) {
   TempDir tmp;
   const std::string video = tmp / "clip.avi";
-  if (!WriteVideo(video, 12, 10.0)) GTEST_SKIP() << "no MJPG video writer in this OpenCV build";
+  if (!test::WriteTestVideo(video, 12, 10.0)) GTEST_SKIP() << "no MJPG video writer in this OpenCV build";
   const Dataset d = Dataset::Open(VideoOptions(video));
   ASSERT_EQ(d.size(), 12u);
   EXPECT_NEAR(d.frame(7).timestamp_s, 0.7, 1e-6);
@@ -220,7 +210,7 @@ TEST(VideoDataset, FramesTimesAndSequentialDecoding) {
 TEST(VideoDataset, StrideKeepsFrameNumbers) {
   TempDir tmp;
   const std::string video = tmp / "clip.avi";
-  if (!WriteVideo(video, 12, 10.0)) GTEST_SKIP() << "no MJPG video writer in this OpenCV build";
+  if (!test::WriteTestVideo(video, 12, 10.0)) GTEST_SKIP() << "no MJPG video writer in this OpenCV build";
   DatasetOptions options = VideoOptions(video);
   options.start = 1;
   options.stride = 3;
@@ -234,7 +224,7 @@ TEST(VideoDataset, StrideKeepsFrameNumbers) {
 TEST(VideoDataset, SequentialReadsDoNotSeek) {
   TempDir tmp;
   const std::string video = tmp / "clip.avi";
-  if (!WriteVideo(video, 12, 10.0)) GTEST_SKIP() << "no MJPG video writer in this OpenCV build";
+  if (!test::WriteTestVideo(video, 12, 10.0)) GTEST_SKIP() << "no MJPG video writer in this OpenCV build";
   internal::VideoSource source(video, true);
   for (int k = 0; k < 6; ++k) EXPECT_NEAR(Grey(source.Read(k)), 10 * (k + 1), 3);
   for (int k = 7; k < 12; k += 2) EXPECT_NEAR(Grey(source.Read(k)), 10 * (k + 1), 3);  // short skips grab forward

@@ -113,6 +113,8 @@ TEST(KittiDataset, ImageRemovedAfterOpenFailsInLoadImage) {
   const Dataset d = Dataset::Open(KittiOptions(root));
   std::filesystem::remove(root + "/sequences/05/image_0/000004.png");
   EXPECT_TRUE(ThrowsWith<IoError>([&] { d.LoadImage(4); }, {"000004.png: missing image (frame 4)"}));
+  WriteText(root + "/sequences/05/image_0/000003.png", "\x89PNG truncated");
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { d.LoadImage(3); }, {"000003.png: cannot decode image (frame 3)"}));
   EXPECT_TRUE(ThrowsWith<InvalidArgumentError>([&] { d.LoadImage(5); }, {"frame 5 is out of range", "5 frames"}));
 }
 

@@ -2,7 +2,6 @@
 #include <filesystem>
 
 #include <gtest/gtest.h>
-#include <opencv2/videoio.hpp>
 
 #include "loopdetect/dataset.h"
 #include "loopdetect/errors.h"
@@ -24,15 +23,6 @@ DatasetOptions StLuciaOptions(const std::string& root) {
   return options;
 }
 
-// Writes a 32x24 MJPG video with `n` frames of grey 10 * (k + 1); false when no backend can.
-bool WriteVideo(const std::string& path, int n, double fps) {
-  cv::VideoWriter writer(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, cv::Size(32, 24), true);
-  if (!writer.isOpened()) return false;
-  for (int k = 0; k < n; ++k) writer.write(cv::Mat(24, 32, CV_8UC3, cv::Scalar::all(10 * (k + 1))));
-  writer.release();
-  return true;
-}
-
 TEST(StLuciaDataset, FramesFolderWithLatLonGps) {
   const Dataset d = Dataset::Open(StLuciaOptions(FixturePath("stlucia")));
   ASSERT_EQ(d.size(), 5u);
@@ -52,7 +42,7 @@ TEST(StLuciaDataset, VideoWithOneGpsRowPerFrame) {
   TempDir tmp;
   const std::string root = tmp / "run";
   std::filesystem::create_directories(root);
-  if (!WriteVideo(root + "/webcam_video.avi", 6, 15.0)) GTEST_SKIP() << "no MJPG video writer in this OpenCV";
+  if (!test::WriteTestVideo(root + "/webcam_video.avi", 6, 15.0)) GTEST_SKIP() << "no MJPG video writer in this OpenCV";
   std::string gps;
   for (int k = 0; k < 6; ++k) gps += "27.4975" + std::to_string(k) + ",153.0123\n";
   WriteText(root + "/fGPS.txt", gps);

@@ -12,6 +12,8 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
 
 namespace loopdetect::test {
 
@@ -81,6 +83,15 @@ testing::AssertionResult ThrowsWith(const std::function<void()>& run, std::initi
     return testing::AssertionFailure() << "threw another type: " << e.what();
   }
   return testing::AssertionFailure() << "did not throw";
+}
+
+// Writes a 32x24 MJPG AVI whose frame k is grey 10 * (k + 1); false when no OpenCV backend can.
+inline bool WriteTestVideo(const std::string& path, int num_frames, double fps) {
+  cv::VideoWriter writer(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, cv::Size(32, 24), true);
+  if (!writer.isOpened()) return false;
+  for (int k = 0; k < num_frames; ++k) writer.write(cv::Mat(24, 32, CV_8UC3, cv::Scalar::all(10 * (k + 1))));
+  writer.release();
+  return true;
 }
 
 // True when some warning contains every one of `parts`.

@@ -1,10 +1,10 @@
 #include "loopdetect/pose_formats.h"
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <optional>
 
+#include "loopdetect/dataset/file_listing.h"
 #include "loopdetect/dataset/geodetic.h"
 #include "loopdetect/dataset/text_table.h"
 #include "loopdetect/errors.h"
@@ -16,11 +16,6 @@ using internal::AtLine;
 using internal::FieldAsDouble;
 using internal::FormatNumber;
 using internal::TextRow;
-
-std::string Lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
 
 void ExpectFieldCount(const std::string& path, const TextRow& row, std::size_t count, const char* what) {
   if (row.fields.size() != count) {
@@ -43,7 +38,7 @@ void CheckIncreasing(const std::string& path, int line, double time, std::option
 }  // namespace
 
 PoseFormat ParsePoseFormat(const std::string& name) {
-  const std::string n = Lower(name);
+  const std::string n = internal::ToLower(name);
   if (n == "kitti") return PoseFormat::kKitti;
   if (n == "tum") return PoseFormat::kTum;
   if (n == "csv") return PoseFormat::kCsv;

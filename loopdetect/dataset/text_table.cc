@@ -63,7 +63,11 @@ std::vector<TextRow> ReadTextRows(const std::string& path, char delimiter, int s
   return rows;
 }
 
-bool ParseDouble(std::string_view text, double* value) {
+namespace {
+
+// Parses all of `text` (a leading '+' allowed) with std::from_chars.
+template <typename T>
+bool ParseWhole(std::string_view text, T* value) {
   if (!text.empty() && text.front() == '+') text.remove_prefix(1);
   if (text.empty()) return false;
   const char* end = text.data() + text.size();
@@ -71,13 +75,11 @@ bool ParseDouble(std::string_view text, double* value) {
   return result.ec == std::errc() && result.ptr == end;
 }
 
-bool ParseInt(std::string_view text, int* value) {
-  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
-  if (text.empty()) return false;
-  const char* end = text.data() + text.size();
-  const auto result = std::from_chars(text.data(), end, *value);
-  return result.ec == std::errc() && result.ptr == end;
-}
+}  // namespace
+
+bool ParseDouble(std::string_view text, double* value) { return ParseWhole(text, value); }
+
+bool ParseInt(std::string_view text, int* value) { return ParseWhole(text, value); }
 
 std::string AtLine(const std::string& path, int line, const std::string& what) {
   return path + ":" + std::to_string(line) + ": " + what;
