@@ -90,15 +90,6 @@ Binding Bind(const std::string& key, std::function<void(RunConfig&, const std::s
   return {key, std::move(set), std::move(get)};
 }
 
-const char* PoseFormatName(PoseFormat f) {
-  switch (f) {
-    case PoseFormat::kKitti: return "kitti";
-    case PoseFormat::kTum: return "tum";
-    case PoseFormat::kCsv: return "csv";
-  }
-  return "kitti";
-}
-
 std::vector<Binding> MakeBindings() {
   using D = DatasetOptions;
   using F = FeatureExtractorOptions;
@@ -374,8 +365,10 @@ std::string ConfigToYaml(const RunConfig& config) {
   return out;
 }
 
-void CheckRunConfig(const RunConfig& config, const std::string& source) {
-  std::vector<std::string> problems;
+namespace {
+
+void AddRangeProblems(const RunConfig& config, std::vector<std::string>* out) {
+  std::vector<std::string>& problems = *out;
   AddCheckProblems("dataset", [&] { config.dataset.Check(); }, &problems);
   AddCheckProblems("features", [&] { config.features.Check(); }, &problems);
   AddCheckProblems("vocabulary", [&] { config.vocabulary.train.Check(); }, &problems);
@@ -387,6 +380,13 @@ void CheckRunConfig(const RunConfig& config, const std::string& source) {
   }, &problems);
   AddCheckProblems("verification", [&] { config.detector.verification.Check(); }, &problems);
   AddCheckProblems("ground_truth", [&] { config.ground_truth.Check(); }, &problems);
+}
+
+}  // namespace
+
+void CheckRunConfig(const RunConfig& config, const std::string& source) {
+  std::vector<std::string> problems;
+  AddRangeProblems(config, &problems);
   if (!problems.empty()) throw ConfigError(source, problems);
 }
 
@@ -394,8 +394,8 @@ RunConfig MakeRunConfig(const std::vector<std::string>& overrides, const std::st
   RunConfig config;
   std::vector<std::string> problems;
   ApplyOverrides(&config, overrides, &problems);
+  AddRangeProblems(config, &problems);
   if (!problems.empty()) throw ConfigError(source, problems);
-  CheckRunConfig(config, source);
   return config;
 }
 
@@ -429,8 +429,8 @@ RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>&
   }
   // Relative dataset and vocabulary paths are taken from the working directory (documented).
   ApplyOverrides(&config, overrides, &problems);
+  AddRangeProblems(config, &problems);  // values that failed to parse keep their defaults
   if (!problems.empty()) throw ConfigError(path, problems);
-  CheckRunConfig(config, path);
   return config;
 }
 
