@@ -1,0 +1,81 @@
+// Two-view epipolar geometry for geometric verification (internal): seeded RANSAC fundamental
+// matrix (OpenCV USAC), pose from the essential matrix (OpenCV) and its Ceres refinement.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "loopdetect/camera.h"
+
+namespace loopdetect::internal {
+
+struct FundamentalRansacOptions {
+  double threshold_px = 2.0;  // Sampson distance, pixels
+  double confidence = 0.99;
+  int max_iterations = 1000;
+  std::uint64_t seed = 0;
+};
+
+struct FundamentalEstimate {
+  bool found = false;
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();  // x2^T F x1 = 0, unit Frobenius norm
+  std::vector<bool> inlier;                     // per correspondence (all false when !found)
+};
+
+// Signed Sampson distance of (x1, x2) to F, pixels: x2^T F x1 / |(F x1)_xy, (F^T x2)_xy|.
+double SampsonDistance(const Eigen::Matrix3d& F, const Eigen::Vector2d& x1, const Eigen::Vector2d& x2);
+
+// RANSAC on correspondences points1[i] <-> points2[i] (at least 8). Inliers are the
+// correspondences within threshold_px of the returned F (Sampson distance). Deterministic in the
+// inputs and seed; thread-safe.
+FundamentalEstimate EstimateFundamentalRansac(const std::vector<Eigen::Vector2d>& points1,
+                                              const std::vector<Eigen::Vector2d>& points2,
+                                              const FundamentalRansacOptions& options);
+
+struct RelativePose {
+  bool found = false;
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // X2 = R X1 + s t
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();   // unit
+  int num_cheiral = 0;                                     // points in front of both cameras
+};
+
+// Candidate starting poses for the refinement: the decompositions of essential matrices whose
+// triangulated points lie in front of both cameras (the cv::recoverPose rule), kept when at
+// least 5 correspondences are in front, from E = K^T F K and from `num_essential_ransacs` seeded
+// five-point USAC essential matrices (threshold, confidence and iterations of `ransac`, seeds
+// derived from ransac.seed) on the same correspondences; near-duplicates removed. E = K^T F K
+// alone is a poor start: F is estimated without the calibrated constraint and projecting it onto
+// the essential manifold can move t by tens of degrees, after which the refinement can stall in
+// a local minimum.
+std::vector<RelativePose> InitialPoses(const Eigen::Matrix3d& F, const CameraIntrinsics& K,
+                                       const std::vector<Eigen::Vector2d>& points1,
+                                       const std::vector<Eigen::Vector2d>& points2,
+                                       const FundamentalRansacOptions& ransac, int num_essential_ransacs);
+
+// Replaces *pose by the decomposition of [t]x R that puts the most correspondences in front of
+// both cameras (fixes the sign of t and the twisted pair); false (pose unchanged) when fewer than
+// 5 are in front.
+bool DisambiguatePose(const CameraIntrinsics& K, const std::vector<Eigen::Vector2d>& points1,
+                      const std::vector<Eigen::Vector2d>& points2, RelativePose* pose);
+
+struct PoseRefinementOptions {
+  int max_iterations = 50;
+  double loss_scale_px = 1.0;  // Huber scale on the Sampson distance
+};
+
+struct PoseRefinementSummary {
+  double initial_cost = 0.0;
+  double final_cost = 0.0;
+  int iterations = 0;
+};
+
+// Minimises 0.5 * sum Huber(Sampson(K^-T [t]x R K^-1; x1_i, x2_i)^2) over R in SO(3) (unit
+// quaternion manifold) and t on the unit sphere. Updates *pose in place; single-threaded and
+// silent.
+PoseRefinementSummary RefinePose(const CameraIntrinsics& K, const std::vector<Eigen::Vector2d>& points1,
+                                 const std::vector<Eigen::Vector2d>& points2, const PoseRefinementOptions& options,
+                                 RelativePose* pose);
+
+}  // namespace loopdetect::internal
