@@ -12,6 +12,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include "test/test_util.h"
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -33,38 +34,6 @@ inline void WriteText(const std::string& path, const std::string& content) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out << content;
 }
-
-// A fresh folder under the system temp directory, removed with everything in it on destruction.
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = (std::filesystem::temp_directory_path() /
-             ("loopdetect_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++)))
-                .string();
-    std::filesystem::remove_all(path_);
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-
-  const std::string& path() const { return path_; }
-  std::string operator/(const std::string& relative) const { return path_ + "/" + relative; }
-
-  // Copies fixtures/<fixture> (a folder) to <temp>/<fixture's last component> and returns it.
-  std::string CopyFixture(const std::string& fixture) const {
-    const std::string target = path_ + "/" + std::filesystem::path(fixture).filename().string();
-    std::filesystem::copy(FixturePath(fixture), target, std::filesystem::copy_options::recursive);
-    return target;
-  }
-
- private:
-  std::string path_;
-};
 
 // Succeeds when `run` throws exactly an `E` whose message contains every one of `parts`.
 template <typename E>

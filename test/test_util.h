@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -41,13 +42,14 @@ inline std::vector<std::vector<Descriptor256>> ClusteredImages(int count, int pe
   return images;
 }
 
-// A fresh empty folder under the system temp dir, removed at destruction.
+// A fresh folder under the system temp directory, removed with everything in it on destruction.
 class TempDir {
  public:
   TempDir() {
-    static int counter = 0;
-    path_ = std::filesystem::temp_directory_path() /
-            ("loopdetect_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    static std::atomic<int> counter{0};
+    path_ = (std::filesystem::temp_directory_path() /
+             ("loopdetect_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++)))
+                .string();
     std::filesystem::remove_all(path_);
     std::filesystem::create_directories(path_);
   }
@@ -55,11 +57,22 @@ class TempDir {
     std::error_code ec;
     std::filesystem::remove_all(path_, ec);
   }
-  std::string path() const { return path_.string(); }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+
+  const std::string& path() const { return path_; }
+  std::string operator/(const std::string& relative) const { return path_ + "/" + relative; }
+  std::string file(const std::string& name) const { return path_ + "/" + name; }
+
+  // Copies fixtures/<fixture> (a folder) to <temp>/<fixture's last component> and returns it.
+  std::string CopyFixture(const std::string& fixture) const {
+    const std::string target = path_ + "/" + std::filesystem::path(fixture).filename().string();
+    std::filesystem::copy(DataPath("fixtures/" + fixture), target, std::filesystem::copy_options::recursive);
+    return target;
+  }
 
  private:
-  std::filesystem::path path_;
+  std::string path_;
 };
 
 }  // namespace loopdetect::test
