@@ -3,9 +3,11 @@
 dataset:
   type: kitti
   root: data/kitti_demo
-  sequence: "05"
+  sequence: "00"
 vocabulary:
-  file: ""
+  file: ""                   # train k=10, L=5 on every 3rd frame of the sequence
+  k: 10
+  levels: 5
 ground_truth:
   radius_m: 4.0
   min_gap_s: 10.0
