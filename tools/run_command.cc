@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -18,7 +19,9 @@
 #include "loopdetect/ground_truth.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/metrics.h"
+#include "loopdetect/core/checksum.h"
 #include "tools/commands.h"
+#include "tools/feature_cache.h"
 #include "tools/progress_bar.h"
 #include "tools/run_outputs.h"
 
@@ -32,20 +35,24 @@ struct RunArgs {
   std::string vocabulary;
   std::vector<std::string> sets;
   std::string out;
+  std::string cache;
 };
 
 double MillisecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
 
-std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const Dataset& dataset, const std::string& out_dir) {
+std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const Dataset& dataset,
+                                                  const std::vector<Features>* cached) {
   std::vector<std::size_t> frames;
   for (std::size_t i = 0; i < dataset.size(); i += static_cast<std::size_t>(config.vocabulary.train_step)) frames.push_back(i);
   std::cerr << "no vocabulary file given: training a k=" << config.vocabulary.train.branching
             << " L=" << config.vocabulary.train.levels << " vocabulary on " << frames.size()
             << " frames of the sequence itself (every " << config.vocabulary.train_step << ")\n";
   std::vector<std::vector<Descriptor256>> descriptors(frames.size());
-  {
+  if (cached) {
+    for (std::size_t i = 0; i < frames.size(); ++i) descriptors[i] = (*cached)[frames[i]].descriptors;
+  } else {
     ProgressBar bar("vocab features", frames.size());
     std::atomic<std::size_t> done{0};
     internal::ParallelForChunks(frames.size(), internal::ResolveThreads(config.vocabulary.train.num_threads), 4,
@@ -63,8 +70,35 @@ std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const
   auto vocabulary = std::make_shared<Vocabulary>(
       Vocabulary::Train(descriptors, config.vocabulary.train, [&](std::size_t done, std::size_t) { bar.Update(done); }));
   bar.Finish();
-  vocabulary->Save(out_dir + "/vocabulary.ldv");
-  std::cerr << "vocabulary: " << vocabulary->num_words() << " words, saved to " << out_dir << "/vocabulary.ldv\n";
+  return vocabulary;
+}
+
+// The run's vocabulary: the configured file, else one trained on the sequence (taken from the
+// cache when an identical training was cached). A trained one is saved as OUT/vocabulary.ldv.
+std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const RunArgs& args,
+                                                const std::string& feature_key, const std::vector<Features>* cached) {
+  if (!config.vocabulary.file.empty()) return std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
+  std::string cache_path;
+  if (!args.cache.empty()) {
+    const std::string training = feature_key + GetConfigValue(config, "vocabulary.k") + GetConfigValue(config, "vocabulary.levels") +
+                                 GetConfigValue(config, "vocabulary.weighting") + GetConfigValue(config, "vocabulary.scoring") +
+                                 GetConfigValue(config, "vocabulary.seed") + GetConfigValue(config, "vocabulary.train_step") +
+                                 GetConfigValue(config, "vocabulary.max_iterations");
+    char key[17];
+    std::snprintf(key, sizeof(key), "%016llx", static_cast<unsigned long long>(internal::Hash64(training.data(), training.size())));
+    std::filesystem::create_directories(args.cache);
+    cache_path = args.cache + "/vocabulary_" + key + ".ldv";
+  }
+  std::shared_ptr<const Vocabulary> vocabulary;
+  if (!cache_path.empty() && std::filesystem::exists(cache_path)) {
+    std::cerr << "vocabulary: trained on this sequence, from the cache " << cache_path << "\n";
+    vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(cache_path));
+  } else {
+    vocabulary = TrainOnSequence(config, dataset, cached);
+    if (!cache_path.empty()) vocabulary->Save(cache_path);
+  }
+  vocabulary->Save(args.out + "/vocabulary.ldv");
+  std::cerr << "vocabulary: " << vocabulary->num_words() << " words, saved to " << args.out << "/vocabulary.ldv\n";
   return vocabulary;
 }
 
@@ -154,27 +188,37 @@ int RunDetector(const RunArgs& args) {
   if (dataset.size() == 0) throw IoError(config.dataset.root + ": the dataset has no frames");
   std::cerr << "dataset: " << dataset.size() << " frames from " << config.dataset.root << "\n";
 
-  std::shared_ptr<const Vocabulary> vocabulary;
-  if (config.vocabulary.file.empty()) {
-    vocabulary = TrainOnSequence(config, dataset, args.out);
-  } else {
-    vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
+  std::string feature_key;
+  std::optional<std::vector<Features>> cached;
+  if (!args.cache.empty()) {
+    feature_key = FeatureCacheKey(dataset, config.features);
+    cached = LoadCachedFeatures(args.cache, feature_key, dataset.size());
+    std::cerr << "features: " << (cached ? "from the cache" : "not cached yet") << " (key " << feature_key << ")\n";
   }
+  const std::shared_ptr<const Vocabulary> vocabulary =
+      RunVocabulary(config, dataset, args, feature_key, cached ? &*cached : nullptr);
 
   LoopDetector detector(vocabulary, config.detector, config.features, dataset.intrinsics());
   std::vector<DetectionResult> results;
   results.reserve(dataset.size());
   {
-    FeaturePipeline pipeline(dataset, config.features, config.pipelined);
+    std::optional<FeaturePipeline> pipeline;
+    if (!cached) pipeline.emplace(dataset, config.features, config.pipelined);
+    std::vector<Features> to_cache;
     ProgressBar bar("detect", dataset.size());
-    std::size_t loops = 0;
     for (std::size_t i = 0; i < dataset.size(); ++i) {
-      FeaturePipeline::Item item = pipeline.Next(i);
+      FeaturePipeline::Item item;
+      if (cached) {
+        item.features = (*cached)[i];
+      } else {
+        item = pipeline->Next(i);
+        if (!args.cache.empty()) to_cache.push_back(item.features);
+      }
       results.push_back(detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms));
-      loops += results.back().status == DetectionStatus::kLoop;
       bar.Update(i + 1);
     }
     bar.Finish();
+    if (!args.cache.empty() && !cached) SaveCachedFeatures(args.cache, feature_key, to_cache);
   }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
 
@@ -194,6 +238,7 @@ void AddRunCommand(CLI::App& app, Action* action) {
   run->add_option("--vocab", args->vocabulary, "Overrides vocabulary.file");
   run->add_option("--set", args->sets, "Overrides any key: --set detector.alpha=0.4 (repeatable)");
   run->add_option("--out", args->out, "Output folder")->required();
+  run->add_option("--cache", args->cache, "Cache folder for features and in-sequence vocabularies (reused across runs)");
   run->callback([action, args] { *action = [args] { return RunDetector(*args); }; });
 }
 

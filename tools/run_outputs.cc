@@ -24,14 +24,14 @@ std::int64_t DatasetIndex(const Dataset& dataset, std::int64_t position) {
 std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>& results) {
   std::ostringstream csv;
   csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
-         "consistent_entries,matches,features,total_ms\n";
+         "consistent_entries,matches,features,flow_px,total_ms\n";
   for (const DetectionResult& r : results) {
     csv << dataset.frame(r.query).index << ',' << Format("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
         << DatasetIndex(dataset, r.match) << ',' << Format("%.6g", r.score) << ',' << Format("%.6g", r.nss) << ','
         << r.verification.num_inliers << ',' << DatasetIndex(dataset, r.candidate) << ',' << Format("%.6g", r.expected_score)
         << ',' << DatasetIndex(dataset, r.island_first) << ',' << DatasetIndex(dataset, r.island_last) << ','
         << r.consistent_entries << ',' << r.verification.num_matches << ',' << r.num_features << ','
-        << Format("%.3f", r.times.total_ms) << '\n';
+        << Format("%.2f", r.inlier_flow_px) << ',' << Format("%.3f", r.times.total_ms) << '\n';
   }
   return csv.str();
 }

@@ -37,6 +37,10 @@ enum class DetectionStatus {
 };
 const char* ToString(DetectionStatus status);  // "loop", "close_matches_only", ...
 
+enum class CandidateSelection { kMostInliers, kLeastFlow };
+CandidateSelection ParseCandidateSelection(const std::string& name);  // "most_inliers", "least_flow"
+const char* ToString(CandidateSelection selection);
+
 struct LoopDetectorOptions {
   // Direct-index level for verification, counted up from the leaves (DLoopDetector: 2 on L=6;
   // 0 matches only features of the same word: fast, fewer matches).
@@ -66,6 +70,12 @@ struct LoopDetectorOptions {
   // it is the geometrically closest view, which turns "right street, frame 4-10 m away" into the
   // right frame, at the cost of up to N verifications per candidate loop.
   int verify_candidates = 1;
+  // How the verified candidate is chosen among several: kMostInliers, or kLeastFlow, the one whose
+  // inliers moved least between the two images (the nearest viewpoint).
+  CandidateSelection candidate_selection = CandidateSelection::kMostInliers;
+  // When > 0, reject a verified match whose median inlier flow exceeds this, pixels: the views
+  // match but were taken far apart (the same street seen from metres away). 0 = off.
+  double max_inlier_flow_px = 0.0;
 
   void Check() const;  // InvalidArgumentError listing every bad field
 };
@@ -94,6 +104,7 @@ struct DetectionResult {
   int consistent_entries = 0;
   int num_features = 0;
   int candidates_verified = 0;
+  double inlier_flow_px = -1.0;  // median image motion of the inliers, pixels (-1: not verified)
   GeometricVerificationResult verification;  // of the candidate; default when not verified
   StageTimes times;
 };

@@ -197,6 +197,10 @@ std::vector<Binding> MakeBindings() {
   b.push_back(BindInt("detector.max_distance_between_groups", &RunConfig::detector, &L::max_distance_between_groups));
   b.push_back(BindInt("detector.max_distance_between_queries", &RunConfig::detector, &L::max_distance_between_queries));
   b.push_back(BindInt("detector.verify_candidates", &RunConfig::detector, &L::verify_candidates));
+  b.push_back(Bind("detector.candidate_selection",
+                   [](RunConfig& c, const std::string& v) { c.detector.candidate_selection = ParseCandidateSelection(Trim(v)); },
+                   [](const RunConfig& c) { return std::string(ToString(c.detector.candidate_selection)); }));
+  b.push_back(BindNumber("detector.max_inlier_flow_px", &RunConfig::detector, &L::max_inlier_flow_px));
   // verification
   auto& bv = b;
   auto vint = [&](const std::string& name, int GeometricVerificationOptions::*field) {
@@ -227,6 +231,8 @@ std::vector<Binding> MakeBindings() {
                      c.detector.verification.seed = static_cast<std::uint64_t>(s); },
                    [](const RunConfig& c) { return std::to_string(c.detector.verification.seed); }));
   vint("min_inliers", &GeometricVerificationOptions::min_inliers);
+  vreal("min_inlier_ratio", &GeometricVerificationOptions::min_inlier_ratio);
+  vint("pose_essential_ransacs", &GeometricVerificationOptions::pose_essential_ransacs);
   vbool("estimate_pose", &GeometricVerificationOptions::estimate_pose);
   vint("ceres_max_iterations", &GeometricVerificationOptions::ceres_max_iterations);
   vreal("pose_loss_scale_px", &GeometricVerificationOptions::pose_loss_scale_px);

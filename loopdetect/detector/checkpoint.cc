@@ -36,6 +36,7 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
   out->Put<std::int32_t>(r.consistent_entries);
   out->Put<std::int32_t>(r.num_features);
   out->Put<std::int32_t>(r.candidates_verified);
+  out->Put(r.inlier_flow_px);
   const GeometricVerificationResult& v = r.verification;
   out->Put<std::uint8_t>(v.verified);
   out->Put<std::int32_t>(static_cast<std::int32_t>(v.status));
@@ -72,6 +73,7 @@ DetectionResult GetResult(internal::BinaryReader* in) {
   r.consistent_entries = in->Get<std::int32_t>();
   r.num_features = in->Get<std::int32_t>();
   r.candidates_verified = in->Get<std::int32_t>();
+  r.inlier_flow_px = in->Get<double>();
   GeometricVerificationResult& v = r.verification;
   v.verified = in->Get<std::uint8_t>() != 0;
   const auto vstatus = in->Get<std::int32_t>();

@@ -3,14 +3,41 @@
 #include <algorithm>
 #include <functional>
 #include <chrono>
+#include <cmath>
 #include <mutex>
 #include <stdexcept>
+
+#include <Eigen/LU>
 
 #include "loopdetect/detector/loop_detector_impl.h"
 #include "loopdetect/errors.h"
 
 namespace loopdetect {
 namespace {
+
+// Median image distance between the two keypoints of each inlier, pixels: close to 0 when the
+// two views were taken from nearly the same pose, growing with the distance between them.
+// With a pose, the rotation is removed first: what is left is the parallax due to translation.
+double MedianInlierFlow(const GeometricVerificationResult& v, const Features& query, const Features& match,
+                        const std::optional<CameraIntrinsics>& intrinsics) {
+  if (v.inliers.empty()) return -1.0;
+  std::vector<double> flow;
+  flow.reserve(v.inliers.size());
+  Eigen::Matrix3d H = Eigen::Matrix3d::Identity();  // infinite homography query -> match
+  if (v.has_pose && intrinsics) {
+    Eigen::Matrix3d K;
+    K << intrinsics->fx, 0, intrinsics->cx, 0, intrinsics->fy, intrinsics->cy, 0, 0, 1;
+    H = K * v.rotation * K.inverse();
+  }
+  for (const FeatureMatch& m : v.inliers) {
+    const Keypoint& a = query.keypoints[static_cast<std::size_t>(m.query_index)];
+    const Keypoint& b = match.keypoints[static_cast<std::size_t>(m.match_index)];
+    const Eigen::Vector3d p = H * Eigen::Vector3d(a.x, a.y, 1.0);
+    flow.push_back(std::hypot(p.x() / p.z() - b.x, p.y() / p.z() - b.y));
+  }
+  std::nth_element(flow.begin(), flow.begin() + static_cast<std::ptrdiff_t>(flow.size() / 2), flow.end());
+  return flow[flow.size() / 2];
+}
 
 double MillisecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -32,6 +59,16 @@ const char* ToString(DetectionStatus status) {
   return "unknown";
 }
 
+CandidateSelection ParseCandidateSelection(const std::string& name) {
+  if (name == "most_inliers") return CandidateSelection::kMostInliers;
+  if (name == "least_flow") return CandidateSelection::kLeastFlow;
+  throw InvalidArgumentError("unknown candidate selection '" + name + "' (expected most_inliers or least_flow)");
+}
+
+const char* ToString(CandidateSelection selection) {
+  return selection == CandidateSelection::kMostInliers ? "most_inliers" : "least_flow";
+}
+
 void LoopDetectorOptions::Check() const {
   std::string errors;
   auto require = [&](bool ok, const std::string& what) {
@@ -48,6 +85,7 @@ void LoopDetectorOptions::Check() const {
   require(max_distance_between_groups >= 0, "max_distance_between_groups must be >= 0");
   require(max_distance_between_queries >= 1, "max_distance_between_queries must be >= 1");
   require(verify_candidates >= 1, "verify_candidates must be >= 1");
+  require(max_inlier_flow_px >= 0.0, "max_inlier_flow_px must be >= 0");
   if (!errors.empty()) throw InvalidArgumentError("invalid detector options:" + errors);
   verification.Check();
 }
@@ -112,20 +150,36 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const FeatureVector&
     return a.score > b.score || (a.score == b.score && a.frame < b.frame);
   });
   candidates.resize(std::min<std::size_t>(candidates.size(), static_cast<std::size_t>(options.verify_candidates)));
+  // Candidates are compared without the pose (it costs ~2 ms); the chosen one gets it below.
   bool have_best = false;
   for (const QueryResult& c : candidates) {
-    GeometricVerificationResult v =
-        verifier.Verify(features, fv, frame_features[c.frame], database.direct_index(c.frame), intrinsics);
+    const bool with_pose = options.candidate_selection == CandidateSelection::kLeastFlow && intrinsics;
+    GeometricVerificationResult v = with_pose ? verifier.Verify(features, fv, frame_features[c.frame], database.direct_index(c.frame), intrinsics)
+                                              : verifier.Verify(features, fv, frame_features[c.frame], database.direct_index(c.frame));
     ++r->candidates_verified;
-    const bool better = !have_best || (v.verified && !r->verification.verified) ||
-                        (v.verified == r->verification.verified && v.num_inliers > r->verification.num_inliers);
+    const double flow = MedianInlierFlow(v, features, frame_features[c.frame], intrinsics);
+    bool better = !have_best || (v.verified && !r->verification.verified);
+    if (have_best && v.verified == r->verification.verified) {
+      better = options.candidate_selection == CandidateSelection::kMostInliers
+                   ? v.num_inliers > r->verification.num_inliers
+                   : (v.verified ? flow < r->inlier_flow_px : v.num_inliers > r->verification.num_inliers);
+    }
     if (better) {
       have_best = true;
+      r->inlier_flow_px = flow;
       r->verification = std::move(v);
       r->candidate = c.frame;
       r->nss = c.score;
       r->score = c.score * factor;
     }
+  }
+  if (r->verification.verified && options.max_inlier_flow_px > 0 && r->inlier_flow_px > options.max_inlier_flow_px) {
+    r->status = DetectionStatus::kFailedGeometry;
+    return;
+  }
+  if (r->verification.verified && intrinsics && options.verification.estimate_pose) {
+    const auto match = static_cast<FrameId>(r->candidate);
+    r->verification = verifier.Verify(features, fv, frame_features[match], database.direct_index(match), intrinsics);
   }
   if (r->verification.verified) {
     r->status = DetectionStatus::kLoop;
