@@ -64,6 +64,7 @@ if(LOOPDETECT_BUILD_TESTS)
   file(GLOB LOOPDETECT_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/*_test.cc)
   add_executable(loopdetect_tests ${LOOPDETECT_TEST_SOURCES})
   target_link_libraries(loopdetect_tests PRIVATE loopdetect GTest::gtest GTest::gtest_main Threads::Threads)
+  add_dependencies(loopdetect_tests loopdetect_cli)  # the CLI tests run the built tool
   target_include_directories(loopdetect_tests PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_options(loopdetect_tests PRIVATE ${LOOPDETECT_WARNINGS})
   target_compile_definitions(loopdetect_tests PRIVATE

@@ -1,0 +1,97 @@
+// The loopdetect tool as a user runs it: exit codes, messages and output files.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "test/test_util.h"
+
+namespace loopdetect {
+namespace {
+
+struct Outcome {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr
+};
+
+Outcome RunCli(const std::string& arguments) {
+  const std::string command = std::string("LOOPDETECT_NO_PROGRESS=1 ") + LOOPDETECT_CLI_PATH + " " + arguments + " 2>&1";
+  Outcome o;
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe) return o;
+  char buffer[4096];
+  std::size_t n;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) o.output.append(buffer, n);
+  const int status = ::pclose(pipe);
+  o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return o;
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+const std::string kSource = LOOPDETECT_SOURCE_DIR;
+
+TEST(Cli, BadArgumentsPrintUsageAndExitWithTwo) {
+  EXPECT_EQ(RunCli("").exit_code, 2);
+  const Outcome o = RunCli("vocab train --k 5");
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_NE(o.output.find("--images is required"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("Usage"), std::string::npos);
+  EXPECT_EQ(RunCli("run --config " + kSource + "/config/sample.yaml").exit_code, 2);  // --out missing
+  EXPECT_EQ(RunCli("--help").exit_code, 0);
+}
+
+TEST(Cli, BadFilesNameTheFileAndExitWithOne) {
+  test::TempDir dir;
+  Outcome o = RunCli("vocab info " + dir.file("missing.ldv"));
+  EXPECT_EQ(o.exit_code, 1);
+  EXPECT_NE(o.output.find(dir.file("missing.ldv")), std::string::npos) << o.output;
+  std::ofstream(dir.file("bad.yaml")) << "detector:\n  alpha: high\n  no_such_key: 1\n";
+  o = RunCli("run --config " + dir.file("bad.yaml") + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1);
+  EXPECT_NE(o.output.find("detector.alpha: expected a finite number"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("detector.no_such_key: unknown key"), std::string::npos) << o.output;
+}
+
+TEST(Cli, VocabTrainConvertAndInfoAgree) {
+  test::TempDir dir;
+  Outcome o = RunCli("vocab train --images " + test::DataPath("ukbench") + " --k 6 --levels 3 --seed 1 --out " + dir.file("v.ldv"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  ASSERT_EQ(RunCli("vocab convert " + dir.file("v.ldv") + " " + dir.file("v.txt")).exit_code, 0);
+  const Outcome a = RunCli("vocab info " + dir.file("v.ldv"));
+  const Outcome b = RunCli("vocab info " + dir.file("v.txt"));
+  ASSERT_EQ(a.exit_code, 0);
+  auto words = [](const std::string& s) { return s.substr(s.find("words: "), s.find('\n', s.find("words: ")) - s.find("words: ")); };
+  EXPECT_EQ(words(a.output), words(b.output));
+  EXPECT_NE(a.output.find("k: 6\n"), std::string::npos);
+}
+
+TEST(Cli, RunOnTheShippedDemoWritesLoopsMetricsAndTiming) {
+  test::TempDir dir;
+  const Outcome o = RunCli("run --config " + kSource + "/config/sample.yaml --dataset-root " + kSource +
+                           "/data/kitti_demo --out " + dir.file("out"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  EXPECT_NE(o.output.find("precision"), std::string::npos);
+  const std::string loops = Slurp(dir.file("out/loops.csv"));
+  EXPECT_EQ(loops.rfind("frame,timestamp,status,match,score,nss,inliers", 0), 0u);
+  EXPECT_EQ(std::count(loops.begin(), loops.end(), '\n'), 414);  // header + 413 frames
+  const std::string metrics = Slurp(dir.file("out/metrics.json"));
+  for (const char* key : {"\"tp\"", "\"fp\"", "\"fn\"", "\"precision\"", "\"recall\"", "\"f1\"", "\"frames\"", "\"gt_loop_frames\": 61"})
+    EXPECT_NE(metrics.find(key), std::string::npos) << key;
+  const std::string timing = Slurp(dir.file("out/timing.json"));
+  for (const char* key : {"features", "transform", "query", "islands_temporal", "verification", "total", "median_ms", "p95_ms"})
+    EXPECT_NE(timing.find(key), std::string::npos) << key;
+  EXPECT_FALSE(Slurp(dir.file("out/config.yaml")).empty());
+}
+
+}  // namespace
+}  // namespace loopdetect

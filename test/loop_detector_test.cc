@@ -1,0 +1,217 @@
+#include "loopdetect/loop_detector.h"
+
+#include <atomic>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "loopdetect/dataset.h"
+#include "loopdetect/errors.h"
+#include "loopdetect/ground_truth.h"
+#include "loopdetect/metrics.h"
+#include "test/test_util.h"
+
+namespace loopdetect {
+namespace {
+
+// The shipped demo sequence (data/kitti_demo: 413 frames rendered along KITTI 00, 61 frames with a
+// true loop), its features extracted once for every test of this file.
+struct DemoSequence {
+  Dataset dataset;
+  std::vector<Features> features;
+  std::shared_ptr<const Vocabulary> vocabulary;
+};
+
+const DemoSequence& Demo() {
+  static const DemoSequence demo = [] {
+    DatasetOptions o;
+    o.type = DatasetType::kKitti;
+    o.root = std::string(LOOPDETECT_SOURCE_DIR) + "/data/kitti_demo";
+    o.sequence = "00";
+    DemoSequence d{Dataset::Open(o), {}, nullptr};
+    const FeatureExtractor extractor;
+    std::vector<std::vector<Descriptor256>> training;
+    for (std::size_t i = 0; i < d.dataset.size(); ++i) {
+      d.features.push_back(extractor.Extract(d.dataset.LoadImage(i)));
+      if (i % 3 == 0) training.push_back(d.features.back().descriptors);
+    }
+    VocabularyTrainOptions vo;
+    vo.branching = 10;
+    vo.levels = 5;
+    d.vocabulary = std::make_shared<Vocabulary>(Vocabulary::Train(training, vo));
+    return d;
+  }();
+  return demo;
+}
+
+LoopDetectorOptions DemoOptions() {
+  LoopDetectorOptions o;
+  return o;
+}
+
+std::vector<DetectionResult> RunDetector(LoopDetector* detector, std::size_t begin, std::size_t end) {
+  std::vector<DetectionResult> out;
+  for (std::size_t i = begin; i < end; ++i) out.push_back(detector->Process(Demo().features[i], Demo().dataset.frame(i).timestamp_s));
+  return out;
+}
+
+void ExpectSameDecisions(const std::vector<DetectionResult>& a, const std::vector<DetectionResult>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].status, b[i].status) << i;
+    EXPECT_EQ(a[i].match, b[i].match) << i;
+    EXPECT_EQ(a[i].candidate, b[i].candidate) << i;
+    EXPECT_EQ(a[i].score, b[i].score) << i;
+    EXPECT_EQ(a[i].nss, b[i].nss) << i;
+    EXPECT_EQ(a[i].verification.num_inliers, b[i].verification.num_inliers) << i;
+    EXPECT_EQ(a[i].verification.inliers, b[i].verification.inliers) << i;
+  }
+}
+
+TEST(LoopDetector, FindsTheDemoLoopsWithoutFalsePositives) {
+  LoopDetector detector(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  const auto results = RunDetector(&detector, 0, Demo().dataset.size());
+  std::vector<std::pair<int, int>> detections;
+  for (const DetectionResult& r : results)
+    if (r.status == DetectionStatus::kLoop) detections.emplace_back(static_cast<int>(r.query), static_cast<int>(r.match));
+  const GroundTruth gt = GroundTruth::FromPositions(Demo().dataset.frames(), GroundTruthOptions{});
+  const DetectionMetrics m = Evaluate(detections, static_cast<int>(results.size()), gt);
+  EXPECT_EQ(m.fp, 0);
+  EXPECT_GE(m.recall, 0.5);
+  EXPECT_EQ(detector.loops().size(), detections.size());
+}
+
+TEST(LoopDetector, EveryResultIsFullyFilled) {
+  LoopDetector detector(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  const auto results = RunDetector(&detector, 0, Demo().dataset.size());
+  EXPECT_EQ(results.front().status, DetectionStatus::kCloseMatchesOnly);
+  int loops = 0, with_pose = 0;
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const DetectionResult& r = results[i];
+    EXPECT_EQ(r.query, i);
+    EXPECT_EQ(r.num_features, static_cast<int>(Demo().features[i].size()));
+    if (r.status == DetectionStatus::kLoop) {
+      EXPECT_GE(r.match, 0);
+      EXPECT_LT(r.match, static_cast<std::int64_t>(i));
+      EXPECT_GE(r.verification.num_inliers, 12);
+      EXPECT_EQ(static_cast<int>(r.verification.inliers.size()), r.verification.num_inliers);
+      EXPECT_GE(r.nss, 0.3);
+      EXPECT_LE(r.island_first, r.match);
+      EXPECT_GE(r.island_last, r.match);
+      EXPECT_GT(r.consistent_entries, 3);
+      ++loops;
+      if (r.verification.has_pose) {  // KITTI calib.txt gives intrinsics
+        ++with_pose;
+        EXPECT_NEAR(r.verification.translation.norm(), 1.0, 1e-9);
+        EXPECT_LE(r.verification.pose_final_cost, r.verification.pose_initial_cost + 1e-9);
+      }
+    } else {
+      EXPECT_EQ(r.match, -1);
+    }
+    if (r.status == DetectionStatus::kNoTemporalConsistency) {
+      EXPECT_LE(r.consistent_entries, 3);
+    }
+    EXPECT_GE(r.times.total_ms, r.times.transform_ms);
+  }
+  EXPECT_GT(loops, 20);
+  EXPECT_GE(with_pose, loops * 8 / 10);  // recoverable for nearly every verified loop
+}
+
+TEST(LoopDetector, LoadingACheckpointAndContinuingGivesTheUninterruptedResults) {
+  const std::size_t n = Demo().dataset.size();
+  LoopDetector uninterrupted(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  const auto expected = RunDetector(&uninterrupted, 0, n);
+
+  test::TempDir dir;
+  LoopDetector first(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  auto results = RunDetector(&first, 0, n / 2 + 7);
+  first.Save(dir.file("state.ldck"));
+  LoopDetector resumed = LoopDetector::Load(dir.file("state.ldck"), Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  EXPECT_EQ(resumed.num_frames(), n / 2 + 7);
+  const auto rest = RunDetector(&resumed, n / 2 + 7, n);
+  results.insert(results.end(), rest.begin(), rest.end());
+  ExpectSameDecisions(results, expected);
+  for (std::size_t i = 0; i < n; ++i) EXPECT_EQ(resumed.result(static_cast<FrameId>(i)).status, expected[i].status);
+}
+
+TEST(LoopDetector, CheckpointOfAnotherVocabularyIsRefused) {
+  test::TempDir dir;
+  LoopDetector detector(Demo().vocabulary, DemoOptions());
+  RunDetector(&detector, 0, 20);
+  detector.Save(dir.file("state.ldck"));
+  VocabularyTrainOptions vo;
+  vo.branching = 4;
+  vo.levels = 3;
+  auto other = std::make_shared<Vocabulary>(Vocabulary::Train({Demo().features[0].descriptors}, vo));
+  EXPECT_THROW(LoopDetector::Load(dir.file("state.ldck"), other, DemoOptions()), FormatError);
+}
+
+TEST(LoopDetector, ResultsCanBeReadFromAnotherThreadWhileFramesAreAdded) {
+  LoopDetector detector(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  std::atomic<bool> done{false};
+  std::atomic<int> inconsistencies{0};
+  std::thread reader([&] {
+    std::size_t last = 0;
+    while (!done) {
+      const std::size_t n = detector.num_frames();
+      if (n < last) ++inconsistencies;
+      last = n;
+      if (n > 0 && detector.result(static_cast<FrameId>(n - 1)).query != n - 1) ++inconsistencies;
+      for (const DetectionResult& r : detector.loops())
+        if (r.status != DetectionStatus::kLoop || r.match < 0) ++inconsistencies;
+      const DetectorStats s = detector.stats();
+      if (s.loops > s.frames) ++inconsistencies;
+    }
+  });
+  RunDetector(&detector, 0, 200);
+  done = true;
+  reader.join();
+  EXPECT_EQ(inconsistencies.load(), 0);
+  EXPECT_EQ(detector.num_frames(), 200u);
+}
+
+TEST(LoopDetector, DecreasingTimestampsAndInconsistentFeaturesAreRejected) {
+  LoopDetector detector(Demo().vocabulary, DemoOptions());
+  detector.Process(Demo().features[0], 1.0);
+  EXPECT_THROW(detector.Process(Demo().features[1], 0.5), InvalidArgumentError);
+  Features broken = Demo().features[1];
+  broken.keypoints.pop_back();
+  EXPECT_THROW(detector.Process(broken, 2.0), InvalidArgumentError);
+  EXPECT_EQ(detector.num_frames(), 1u);
+  EXPECT_THROW(detector.result(5), std::out_of_range);
+}
+
+TEST(LoopDetector, FramesWithoutFeaturesAreProcessedNotRejected) {
+  LoopDetector detector(Demo().vocabulary, DemoOptions());
+  for (int i = 0; i < 40; ++i) {
+    const DetectionResult r = detector.Process(Features{}, 0.1 * i);
+    EXPECT_NE(r.status, DetectionStatus::kLoop);
+  }
+}
+
+TEST(LoopDetector, DislocalInFramesExcludesRecentFrames) {
+  LoopDetectorOptions o = DemoOptions();
+  o.dislocal_frames = 5;
+  LoopDetector detector(Demo().vocabulary, o);
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(detector.Process(Demo().features[0], i).status, DetectionStatus::kCloseMatchesOnly);
+  EXPECT_NE(detector.Process(Demo().features[0], 6).status, DetectionStatus::kCloseMatchesOnly);
+}
+
+TEST(LoopDetectorOptions, InvalidValuesAreAllListed) {
+  LoopDetectorOptions o;
+  o.alpha = -1;
+  o.k = -2;
+  o.verify_candidates = 0;
+  try {
+    o.Check();
+    FAIL();
+  } catch (const InvalidArgumentError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("alpha"), std::string::npos);
+    EXPECT_NE(what.find("k must"), std::string::npos);
+    EXPECT_NE(what.find("verify_candidates"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace loopdetect
