@@ -14,6 +14,7 @@
 #include "loopdetect/vocabulary.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
 #include "tools/bench_baselines.h"
+#include "tools/bench_detector.h"
 #include "tools/commands.h"
 
 namespace loopdetect::cli {
@@ -155,8 +156,22 @@ int RunBench(const BenchArgs& args) {
 }  // namespace
 
 void AddBenchCommand(CLI::App& app, Action* action) {
+  CLI::App* root = app.add_subcommand("bench", "Benchmarks, each beside a baseline measured in the same run");
+  root->require_subcommand(1);
+  auto detector_args = std::make_shared<DetectorBenchArgs>();
+  CLI::App* detector = root->add_subcommand("detector", "Per-frame pipeline cost vs ORB alone; query time vs database size");
+  detector->add_option("--config", detector_args->config, "YAML configuration")->required()->check(CLI::ExistingFile);
+  detector->add_option("--dataset-root", detector_args->dataset_root, "Overrides dataset.root");
+  detector->add_option("--sequence", detector_args->sequence, "Overrides dataset.sequence");
+  detector->add_option("--vocab", detector_args->vocabulary, "Vocabulary file (e.g. OUT/vocabulary.ldv of a run)")->required()->check(CLI::ExistingFile);
+  detector->add_option("--set", detector_args->sets, "Overrides any key (repeatable)");
+  detector->add_option("--max-frames", detector_args->max_frames, "Use only the first N frames");
+  detector->add_option("--queries", detector_args->queries, "Queries per database size")->capture_default_str();
+  detector->add_option("--database-sizes", detector_args->database_sizes, "Database sizes for the query benchmark")->capture_default_str();
+  detector->callback([action, detector_args] { *action = [detector_args] { return RunDetectorBench(*detector_args); }; });
+
   auto args = std::make_shared<BenchArgs>();
-  CLI::App* bench = app.add_subcommand("bench", "Benchmark the vocabulary stages against baselines in the same run");
+  CLI::App* bench = root->add_subcommand("vocab", "Transform, load, ORBvoc import and training against DBoW2-style baselines");
   bench->add_option("--repeats", args->repeats, "Repeats per measurement (median reported)")->capture_default_str()->check(CLI::PositiveNumber);
   bench->add_option("--levels", args->levels, "Depth of the k=10 benchmark vocabulary")->capture_default_str()->check(CLI::Range(1, 7));
   bench->add_option("--train-descriptors", args->train_descriptors, "Descriptors for the training benchmark")->capture_default_str()->check(CLI::PositiveNumber);

@@ -22,6 +22,7 @@
 #include "loopdetect/core/checksum.h"
 #include "tools/commands.h"
 #include "tools/feature_cache.h"
+#include "tools/feature_pipeline.h"
 #include "tools/progress_bar.h"
 #include "tools/run_outputs.h"
 
@@ -38,9 +39,6 @@ struct RunArgs {
   std::string cache;
 };
 
-double MillisecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-}
 
 std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const Dataset& dataset,
                                                   const std::vector<Features>* cached) {
@@ -101,77 +99,6 @@ std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const D
   std::cerr << "vocabulary: " << vocabulary->num_words() << " words, saved to " << args.out << "/vocabulary.ldv\n";
   return vocabulary;
 }
-
-// Extracts features on a second thread, at most two frames ahead of the detector.
-class FeaturePipeline {
- public:
-  FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded)
-      : dataset_(dataset), extractor_(options), threaded_(threaded) {
-    if (threaded_) worker_ = std::thread([this] { Produce(); });
-  }
-  ~FeaturePipeline() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    changed_.notify_all();
-    if (worker_.joinable()) worker_.join();
-  }
-  struct Item {
-    Features features;
-    double ms = 0.0;
-  };
-  // Features of frame i (frames are requested in order).
-  Item Next(std::size_t i) {
-    if (!threaded_) return Extract(i);
-    std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait(lock, [&] { return !queue_.empty() || error_; });
-    if (queue_.empty()) std::rethrow_exception(error_);
-    Item item = std::move(queue_.front());
-    queue_.pop_front();
-    changed_.notify_all();
-    return item;
-  }
-
- private:
-  Item Extract(std::size_t i) {
-    const auto start = std::chrono::steady_clock::now();
-    Item item;
-    const cv::Mat image = dataset_.LoadImage(i);
-    try {
-      item.features = extractor_.Extract(image);
-    } catch (const InvalidArgumentError& e) {
-      throw IoError(dataset_.frame(i).image_path + ": " + e.what());
-    }
-    item.ms = MillisecondsSince(start);
-    return item;
-  }
-  void Produce() {
-    try {
-      for (std::size_t i = 0; i < dataset_.size(); ++i) {
-        Item item = Extract(i);
-        std::unique_lock<std::mutex> lock(mutex_);
-        changed_.wait(lock, [&] { return queue_.size() < 2 || stop_; });
-        if (stop_) return;
-        queue_.push_back(std::move(item));
-        changed_.notify_all();
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      error_ = std::current_exception();
-      changed_.notify_all();
-    }
-  }
-  const Dataset& dataset_;
-  const FeatureExtractor extractor_;
-  const bool threaded_;
-  std::thread worker_;
-  std::mutex mutex_;
-  std::condition_variable changed_;
-  std::deque<Item> queue_;
-  std::exception_ptr error_;
-  bool stop_ = false;
-};
 
 int RunDetector(const RunArgs& args) {
   std::vector<std::string> overrides;

@@ -71,10 +71,10 @@ class Database {
   std::vector<std::vector<WordId>> frame_words_;  // per frame, its words (to rebuild its vector)
   std::vector<FeatureVector> direct_index_;
   std::size_t num_postings_ = 0;
-  // Query scratch: dense score per frame + the frames touched, reset after each query.
+  template <ScoringType S>
+  void Accumulate(const BowVector& bow, FrameId last, double log_eps) const;
+  // Query scratch: dense accumulated score per frame, all zero between queries.
   mutable std::vector<double> accumulated_;
-  mutable std::vector<FrameId> touched_;
-  mutable std::vector<std::uint8_t> is_touched_;
 };
 
 }  // namespace loopdetect

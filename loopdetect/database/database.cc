@@ -40,7 +40,6 @@ FrameId Database::Add(const BowVector& bow, const FeatureVector& direct_index) {
   frame_words_.push_back(std::move(words));
   direct_index_.push_back(direct_index);
   accumulated_.push_back(0.0);
-  is_touched_.push_back(0);
   return frame;
 }
 
@@ -51,42 +50,63 @@ FrameId Database::Add(const std::vector<Descriptor256>& descriptors) {
   return Add(bow, fv);
 }
 
+namespace {
+
+// Per-posting term of each scoring, summed over the words two vectors share (see scoring.cc).
+template <ScoringType S>
+inline double Term(double q, double d, double log_eps) {
+  if constexpr (S == ScoringType::kL1) return std::min(q, d);  // |q-d| - q - d = -2 min(q, d) for q, d > 0
+  if constexpr (S == ScoringType::kL2 || S == ScoringType::kDotProduct) return q * d;
+  if constexpr (S == ScoringType::kChiSquare) return q * d / (q + d);
+  if constexpr (S == ScoringType::kKL) return q * (log_eps - std::log(d));
+  if constexpr (S == ScoringType::kBhattacharyya) return std::sqrt(q * d);
+  return 0.0;
+}
+
+}  // namespace
+
+// One pass over the touched postings into a dense per-frame array; no per-posting bookkeeping,
+// the array is scanned once afterwards (a 20k-frame scan costs less than tracking touches).
+template <ScoringType S>
+void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) const {
+  double* acc = accumulated_.data();
+  for (const BowEntry& e : bow.entries) {
+    if (e.word >= postings_.size()) continue;
+    const double q = e.weight;
+    if (q <= 0.0) continue;
+    for (const Posting& p : postings_[e.word]) {
+      if (p.frame > last) break;  // postings are in frame order
+      acc[p.frame] += Term<S>(q, p.weight, log_eps);
+    }
+  }
+}
+
 std::vector<QueryResult> Database::Query(const BowVector& bow, int max_results, std::int64_t max_frame) const {
   std::vector<QueryResult> results;
   if (max_frame < 0 || max_results <= 0 || direct_index_.empty()) return results;
   const auto last = static_cast<FrameId>(std::min<std::int64_t>(max_frame, static_cast<std::int64_t>(size()) - 1));
   const ScoringType scoring = vocabulary_->scoring();
   const double log_eps = std::log(std::numeric_limits<double>::epsilon());
-  double kl_constant = 0.0;  // KL: the sum over all query words, corrected per common word below
-  for (const BowEntry& e : bow.entries) {
-    if (e.word >= postings_.size()) continue;
-    const double q = e.weight;
-    if (scoring == ScoringType::kKL && q > 0) kl_constant += q * (std::log(q) - log_eps);
-    for (const Posting& p : postings_[e.word]) {
-      if (p.frame > last) break;  // postings are in frame order
-      const double d = p.weight;
-      double contribution = 0.0;
-      switch (scoring) {
-        case ScoringType::kL1: contribution = std::fabs(q - d) - std::fabs(q) - std::fabs(d); break;
-        case ScoringType::kL2:
-        case ScoringType::kDotProduct: contribution = q * d; break;
-        case ScoringType::kChiSquare: contribution = q + d != 0.0 ? q * d / (q + d) : 0.0; break;
-        case ScoringType::kKL: contribution = q > 0 && d > 0 ? q * (log_eps - std::log(d)) : 0.0; break;
-        case ScoringType::kBhattacharyya: contribution = std::sqrt(q * d); break;
-      }
-      if (!is_touched_[p.frame]) {
-        is_touched_[p.frame] = 1;
-        touched_.push_back(p.frame);
-      }
-      accumulated_[p.frame] += contribution;
-    }
+  switch (scoring) {
+    case ScoringType::kL1: Accumulate<ScoringType::kL1>(bow, last, log_eps); break;
+    case ScoringType::kL2: Accumulate<ScoringType::kL2>(bow, last, log_eps); break;
+    case ScoringType::kChiSquare: Accumulate<ScoringType::kChiSquare>(bow, last, log_eps); break;
+    case ScoringType::kKL: Accumulate<ScoringType::kKL>(bow, last, log_eps); break;
+    case ScoringType::kBhattacharyya: Accumulate<ScoringType::kBhattacharyya>(bow, last, log_eps); break;
+    case ScoringType::kDotProduct: Accumulate<ScoringType::kDotProduct>(bow, last, log_eps); break;
   }
-  results.reserve(touched_.size());
-  for (FrameId f : touched_) {
+  double kl_constant = 0.0;  // KL: the sum over all query words, corrected per shared word above
+  if (scoring == ScoringType::kKL)
+    for (const BowEntry& e : bow.entries)
+      if (e.weight > 0) kl_constant += e.weight * (std::log(e.weight) - log_eps);
+  // Every term above is non-zero for positive weights, so a zero sum means "no shared word".
+  for (FrameId f = 0; f <= last; ++f) {
     const double acc = accumulated_[f];
+    if (acc == 0.0) continue;
+    accumulated_[f] = 0.0;
     double score = 0.0;
     switch (scoring) {
-      case ScoringType::kL1: score = -acc / 2.0; break;
+      case ScoringType::kL1: score = acc; break;
       case ScoringType::kL2: score = acc >= 1.0 ? 1.0 : 1.0 - std::sqrt(1.0 - acc); break;
       case ScoringType::kChiSquare: score = 2.0 * acc; break;
       case ScoringType::kKL: score = std::exp(-(kl_constant + acc)); break;
@@ -94,10 +114,7 @@ std::vector<QueryResult> Database::Query(const BowVector& bow, int max_results, 
       case ScoringType::kDotProduct: score = acc; break;
     }
     results.push_back({f, score});
-    accumulated_[f] = 0.0;
-    is_touched_[f] = 0;
   }
-  touched_.clear();
   auto better = [](const QueryResult& a, const QueryResult& b) { return a.score > b.score || (a.score == b.score && a.frame < b.frame); };
   if (results.size() > static_cast<std::size_t>(max_results)) {
     std::nth_element(results.begin(), results.begin() + max_results, results.end(), better);

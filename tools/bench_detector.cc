@@ -1,0 +1,143 @@
+// loopdetect bench detector: the per-frame cost of the whole pipeline on a real sequence, beside
+// ORB extraction alone measured in the same run, and query time as the database grows, beside a
+// brute-force scan of every stored bag of words.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+
+#include "loopdetect/config.h"
+#include "loopdetect/dataset.h"
+#include "loopdetect/loop_detector.h"
+#include "tools/bench_detector.h"
+#include "tools/feature_pipeline.h"
+#include "tools/progress_bar.h"
+
+namespace loopdetect::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point start) { return std::chrono::duration<double, std::milli>(Clock::now() - start).count(); }
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// Wall time of replaying every frame through the detector, extraction included.
+double ReplayWallMs(const RunConfig& config, const Dataset& dataset, const std::shared_ptr<const Vocabulary>& vocabulary,
+                    bool pipelined, std::vector<DetectionResult>* results) {
+  LoopDetector detector(vocabulary, config.detector, config.features, dataset.intrinsics());
+  const auto start = Clock::now();
+  FeaturePipeline pipeline(dataset, config.features, pipelined);
+  ProgressBar bar(pipelined ? "pipelined" : "sequential", dataset.size());
+  for (std::size_t i = 0; i < dataset.size(); ++i) {
+    FeaturePipeline::Item item = pipeline.Next(i);
+    results->push_back(detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms));
+    bar.Update(i + 1);
+  }
+  bar.Finish();
+  return Ms(start);
+}
+
+}  // namespace
+
+int RunDetectorBench(const DetectorBenchArgs& args) {
+  std::vector<std::string> overrides = args.sets;
+  if (!args.dataset_root.empty()) overrides.push_back("dataset.root=" + args.dataset_root);
+  if (!args.sequence.empty()) overrides.push_back("dataset.sequence=" + args.sequence);
+  if (args.max_frames > 0) overrides.push_back("dataset.max_frames=" + std::to_string(args.max_frames));
+  const RunConfig config = LoadRunConfig(args.config, overrides);
+  const Dataset dataset = Dataset::Open(config.dataset);
+  const auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(args.vocabulary));
+  std::cerr << "bench detector: " << dataset.size() << " frames, vocabulary " << vocabulary->num_words() << " words\n";
+
+  // 1. ORB extraction alone, one thread, and the features for the query benchmark.
+  std::vector<double> orb_ms;
+  std::vector<Features> features;
+  {
+    const FeatureExtractor extractor(config.features);
+    ProgressBar bar("orb only", dataset.size());
+    for (std::size_t i = 0; i < dataset.size(); ++i) {
+      const cv::Mat image = dataset.LoadImage(i);
+      const auto start = Clock::now();
+      features.push_back(extractor.Extract(image));
+      orb_ms.push_back(Ms(start));
+      bar.Update(i + 1);
+    }
+    bar.Finish();
+  }
+  const auto orb_wall_start = Clock::now();
+  {
+    const FeatureExtractor extractor(config.features);
+    for (std::size_t i = 0; i < dataset.size(); ++i) extractor.Extract(dataset.LoadImage(i));
+  }
+  const double orb_wall_ms = Ms(orb_wall_start);
+
+  // 2. The whole pipeline, sequential and pipelined (must decide identically).
+  std::vector<DetectionResult> sequential, pipelined;
+  const double sequential_ms = ReplayWallMs(config, dataset, vocabulary, false, &sequential);
+  const double pipelined_ms = ReplayWallMs(config, dataset, vocabulary, true, &pipelined);
+  bool identical = sequential.size() == pipelined.size();
+  for (std::size_t i = 0; identical && i < sequential.size(); ++i)
+    identical = sequential[i].status == pipelined[i].status && sequential[i].match == pipelined[i].match;
+  std::vector<double> stage[5];
+  for (const DetectionResult& r : pipelined) {
+    stage[0].push_back(r.times.transform_ms);
+    stage[1].push_back(r.times.query_ms);
+    stage[2].push_back(r.times.islands_ms);
+    stage[3].push_back(r.times.verification_ms);
+    stage[4].push_back(r.times.total_ms - r.times.features_ms);
+  }
+
+  // 3. Query time as the database grows (bags of the sequence's frames, added in turn).
+  std::vector<BowVector> bows(features.size());
+  std::vector<FeatureVector> fvs(features.size());
+  for (std::size_t i = 0; i < features.size(); ++i)
+    vocabulary->Transform(features[i].descriptors, config.detector.direct_index_levels_up, &bows[i], &fvs[i]);
+  Database database(vocabulary, config.detector.direct_index_levels_up);
+  std::printf("\nper-frame cost over %zu frames (median ms)\n", dataset.size());
+  std::printf("  ORB extraction alone             %8.3f   (wall %.1f ms/frame)\n", Median(orb_ms), orb_wall_ms / dataset.size());
+  std::printf("  transform                        %8.3f\n", Median(stage[0]));
+  std::printf("  query                            %8.3f\n", Median(stage[1]));
+  std::printf("  islands + temporal               %8.3f\n", Median(stage[2]));
+  std::printf("  verification (p95 %.3f)          %8.3f\n", stage[3].empty() ? 0.0 : [&] {
+    auto v = stage[3];
+    std::sort(v.begin(), v.end());
+    return v[v.size() * 95 / 100];
+  }(), Median(stage[3]));
+  std::printf("  detector without ORB             %8.3f\n", Median(stage[4]));
+  std::printf("  wall per frame, sequential       %8.3f   = %.2fx ORB alone\n", sequential_ms / dataset.size(), sequential_ms / orb_wall_ms);
+  std::printf("  wall per frame, pipelined        %8.3f   = %.2fx ORB alone  (decisions %s)\n", pipelined_ms / dataset.size(),
+              pipelined_ms / orb_wall_ms, identical ? "identical" : "DIFFER");
+  std::printf("\nquery time vs database size (median of %d queries, ms)\n", args.queries);
+  std::printf("  %8s %12s %14s %10s %12s\n", "frames", "postings", "inverted idx", "brute", "ratio");
+  std::size_t next = 0;
+  for (int target : args.database_sizes) {
+    while (database.size() < static_cast<std::size_t>(target)) {
+      database.Add(bows[next % bows.size()], fvs[next % fvs.size()]);
+      ++next;
+    }
+    std::vector<double> indexed, brute;
+    for (int q = 0; q < args.queries; ++q) {
+      const BowVector& query = bows[(static_cast<std::size_t>(q) * 7919) % bows.size()];
+      auto start = Clock::now();
+      const auto results = database.Query(query, config.detector.max_db_results, static_cast<std::int64_t>(database.size()) - 1);
+      indexed.push_back(Ms(start));
+      if (q < std::max(3, args.queries / 10)) {  // the scan is slow: fewer repeats
+        start = Clock::now();
+        double best = 0.0;
+        for (std::size_t f = 0; f < database.size(); ++f) best = std::max(best, vocabulary->Score(query, bows[f % bows.size()]));
+        brute.push_back(Ms(start));
+        if (results.empty() || best <= 0.0) std::cerr << "warning: empty query result\n";
+      }
+    }
+    std::printf("  %8zu %12zu %14.3f %10.3f %12.1fx\n", database.size(), database.num_postings(), Median(indexed), Median(brute),
+                Median(brute) / std::max(1e-9, Median(indexed)));
+  }
+  return identical ? 0 : 1;
+}
+
+}  // namespace loopdetect::cli

@@ -1,0 +1,42 @@
+// Feature extraction for a replayed dataset, optionally on a second thread that runs ahead of
+// the detector (frame t+1 is extracted while frame t is queried and verified).
+#pragma once
+
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <thread>
+
+#include "loopdetect/dataset.h"
+#include "loopdetect/features.h"
+
+namespace loopdetect::cli {
+
+// Extracts features on a second thread, at most two frames ahead of the detector.
+class FeaturePipeline {
+ public:
+  FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded);
+  ~FeaturePipeline();
+  struct Item {
+    Features features;
+    double ms = 0.0;
+  };
+  // Features of frame i (frames are requested in order 0, 1, 2, ...); rethrows the worker's error.
+  Item Next(std::size_t i);
+
+ private:
+  Item Extract(std::size_t i);
+  void Produce();
+  const Dataset& dataset_;
+  const FeatureExtractor extractor_;
+  const bool threaded_;
+  std::thread worker_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<Item> queue_;
+  std::exception_ptr error_;
+  bool stop_ = false;
+};
+
+}  // namespace loopdetect::cli
