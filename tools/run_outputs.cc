@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <ostream>
 #include <sstream>
 
 #include "loopdetect/core/file_util.h"
+#include "tools/plots.h"
 
 namespace loopdetect::cli {
 namespace {
@@ -106,10 +108,15 @@ RunOutputs WriteRunOutputs(const std::string& out_dir, const RunConfig& config, 
   internal::WriteFileAtomically(out_dir + "/config.yaml", ConfigToYaml(config));
   outputs.stages = SummariseStages(results);
   internal::WriteFileAtomically(out_dir + "/timing.json", TimingJson(outputs.stages, results.size()));
-  if (auto gt = BuildGroundTruth(config, dataset, &outputs.ground_truth_source)) {
+  const std::optional<GroundTruth> gt = BuildGroundTruth(config, dataset, &outputs.ground_truth_source);
+  if (gt) {
     outputs.metrics = Evaluate(DetectedPairs(results), static_cast<int>(results.size()), *gt);
     internal::WriteFileAtomically(out_dir + "/metrics.json", MetricsJson(*outputs.metrics, outputs.ground_truth_source));
   }
+  std::string title = "loops along " + std::filesystem::path(config.dataset.root).filename().string();
+  if (outputs.metrics)
+    title += ": precision " + Format("%.3f", outputs.metrics->precision) + ", recall " + Format("%.3f", outputs.metrics->recall);
+  WriteTrajectoryPlot(out_dir + "/trajectory.png", title, dataset, results, gt);
   return outputs;
 }
 

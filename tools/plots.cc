@@ -1,0 +1,176 @@
+#include "tools/plots.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "loopdetect/core/file_util.h"
+#include "loopdetect/errors.h"
+
+namespace loopdetect::cli {
+namespace {
+
+const cv::Scalar kWhite(255, 255, 255), kBlack(0, 0, 0), kGrey(170, 170, 170), kLightGrey(225, 225, 225);
+const cv::Scalar kGreen(40, 160, 40), kRed(40, 40, 220), kOrange(0, 140, 255), kBlue(200, 90, 30);
+constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+
+void Text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.5, const cv::Scalar& colour = kBlack, int thickness = 1) {
+  cv::putText(img, s, at, kFont, scale, colour, thickness, cv::LINE_AA);
+}
+
+void WritePng(const std::string& path, const cv::Mat& img) {
+  std::vector<unsigned char> bytes;
+  if (!cv::imencode(".png", img, bytes)) throw IoError(path + ": PNG encoding failed");
+  internal::WriteFileAtomically(path, std::string(bytes.begin(), bytes.end()));
+}
+
+std::string Fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof(b), f, v);
+  return b;
+}
+
+// A "nice" tick step (1, 2 or 5 x 10^n) giving about `target` ticks over `range`.
+double NiceStep(double range, int target) {
+  const double raw = range / target;
+  const double magnitude = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (raw <= m * magnitude) return m * magnitude;
+  return 10 * magnitude;
+}
+
+}  // namespace
+
+void WriteTrajectoryPlot(const std::string& path, const std::string& title, const Dataset& dataset,
+                         const std::vector<DetectionResult>& results, const std::optional<GroundTruth>& gt) {
+  const auto& frames = dataset.frames();
+  double ext[3][2] = {{1e300, -1e300}, {1e300, -1e300}, {1e300, -1e300}};
+  for (const Frame& f : frames) {
+    if (!f.has_position) continue;
+    for (int a = 0; a < 3; ++a) {
+      ext[a][0] = std::min(ext[a][0], f.position[a]);
+      ext[a][1] = std::max(ext[a][1], f.position[a]);
+    }
+  }
+  const int W = 1000, H = 860, left = 70, right = 230, top = 50, bottom = 60;
+  cv::Mat img(H, W, CV_8UC3, kWhite);
+  Text(img, title, {left, 30}, 0.65, kBlack, 2);
+  if (ext[0][0] > ext[0][1]) {
+    Text(img, "no positions: nothing to draw", {left, H / 2});
+    return WritePng(path, img);
+  }
+  // Ground plane: x-z for camera-frame trajectories (KITTI), x-y for east-north (GPS).
+  const int vertical = (ext[2][1] - ext[2][0]) >= (ext[1][1] - ext[1][0]) ? 2 : 1;
+  const double x0 = ext[0][0], x1 = ext[0][1], y0 = ext[vertical][0], y1 = ext[vertical][1];
+  const double span = std::max({x1 - x0, y1 - y0, 1.0});
+  const double scale = std::min((W - left - right) / std::max(x1 - x0, span * 0.05), (H - top - bottom) / std::max(y1 - y0, span * 0.05));
+  auto P = [&](const Eigen::Vector3d& p) {
+    return cv::Point(static_cast<int>(left + (p[0] - x0) * scale), static_cast<int>(H - bottom - (p[vertical] - y0) * scale));
+  };
+  // Grid and metre ticks.
+  const double step = NiceStep(span, 8);
+  for (double v = std::ceil(x0 / step) * step; v <= x1; v += step) {
+    const int x = static_cast<int>(left + (v - x0) * scale);
+    cv::line(img, {x, top}, {x, H - bottom}, kLightGrey, 1);
+    Text(img, Fmt("%.0f", v), {x - 12, H - bottom + 18}, 0.4, kGrey);
+  }
+  for (double v = std::ceil(y0 / step) * step; v <= y1; v += step) {
+    const int y = static_cast<int>(H - bottom - (v - y0) * scale);
+    cv::line(img, {left, y}, {W - right, y}, kLightGrey, 1);
+    Text(img, Fmt("%.0f", v), {8, y + 4}, 0.4, kGrey);
+  }
+  Text(img, std::string("x [m]"), {(W - right) / 2, H - 15}, 0.5, kGrey);
+  Text(img, vertical == 2 ? "z [m]" : "y [m]", {8, top - 10}, 0.5, kGrey);
+  for (std::size_t i = 1; i < frames.size(); ++i)
+    if (frames[i].has_position && frames[i - 1].has_position) cv::line(img, P(frames[i - 1].position), P(frames[i].position), kGrey, 2, cv::LINE_AA);
+  int tp = 0, fp = 0, ignored = 0, missed = 0;
+  std::vector<char> found(frames.size(), 0);
+  for (const DetectionResult& r : results) {
+    if (r.status != DetectionStatus::kLoop) continue;
+    const auto i = static_cast<int>(r.query), j = static_cast<int>(r.match);
+    if (!frames[i].has_position || !frames[j].has_position) continue;
+    cv::Scalar colour = kBlue;
+    if (gt) {
+      if (!gt->IsEligible(i, j)) {
+        colour = kGrey;
+        ++ignored;
+      } else if (gt->IsTrueLoop(i, j)) {
+        colour = kGreen;
+        found[i] = 1;
+        ++tp;
+      } else {
+        colour = kRed;
+        ++fp;
+      }
+    }
+    if (colour == kGrey) continue;
+    cv::line(img, P(frames[i].position), P(frames[j].position), colour, colour == kRed ? 2 : 1, cv::LINE_AA);
+    cv::circle(img, P(frames[i].position), colour == kRed ? 5 : 3, colour, cv::FILLED, cv::LINE_AA);
+  }
+  if (gt) {
+    for (std::size_t i = 0; i < frames.size() && static_cast<int>(i) < gt->num_frames(); ++i) {
+      if (gt->HasTrueLoop(static_cast<int>(i)) && !found[i] && frames[i].has_position) {
+        cv::circle(img, P(frames[i].position), 4, kOrange, 1, cv::LINE_AA);
+        ++missed;
+      }
+    }
+  }
+  // Legend.
+  int y = top + 10;
+  const int lx = W - right + 20;
+  auto legend = [&](const cv::Scalar& c, const std::string& s, bool ring) {
+    if (ring) {
+      cv::circle(img, {lx + 6, y - 4}, 5, c, 1, cv::LINE_AA);
+    } else {
+      cv::circle(img, {lx + 6, y - 4}, 5, c, cv::FILLED, cv::LINE_AA);
+    }
+    Text(img, s, {lx + 20, y}, 0.45);
+    y += 26;
+  };
+  cv::line(img, {lx, y - 4}, {lx + 12, y - 4}, kGrey, 2);
+  Text(img, "trajectory", {lx + 20, y}, 0.45);
+  y += 26;
+  if (gt) {
+    legend(kGreen, "TP loop (" + std::to_string(tp) + ")", false);
+    legend(kRed, "FP loop (" + std::to_string(fp) + ")", false);
+    legend(kOrange, "missed GT frame (" + std::to_string(missed) + ")", true);
+    Text(img, "ignored: " + std::to_string(ignored), {lx, y}, 0.45, kGrey);
+  } else {
+    legend(kBlue, "detected loop", false);
+  }
+  WritePng(path, img);
+}
+
+void WritePrPlot(const std::string& path, const std::string& title, const std::vector<PrPoint>& points,
+                 const std::vector<std::string>& labels) {
+  const int W = 900, H = 720, left = 80, right = 40, top = 60, bottom = 70;
+  cv::Mat img(H, W, CV_8UC3, kWhite);
+  Text(img, title, {left, 35}, 0.65, kBlack, 2);
+  auto P = [&](double recall, double precision) {
+    return cv::Point(static_cast<int>(left + recall * (W - left - right)), static_cast<int>(H - bottom - precision * (H - top - bottom)));
+  };
+  for (int t = 0; t <= 10; ++t) {
+    const double v = t / 10.0;
+    cv::line(img, P(v, 0), P(v, 1), kLightGrey, 1);
+    cv::line(img, P(0, v), P(1, v), kLightGrey, 1);
+    Text(img, Fmt("%.1f", v), P(v, 0) + cv::Point(-10, 20), 0.45, kGrey);
+    Text(img, Fmt("%.1f", v), P(0, v) + cv::Point(-38, 5), 0.45, kGrey);
+  }
+  cv::rectangle(img, P(0, 1), P(1, 0), kBlack, 1);
+  Text(img, "recall", {W / 2 - 20, H - 20}, 0.6);
+  Text(img, "precision", {10, top - 15}, 0.6);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const cv::Point p = P(points[i].metrics.recall, points[i].metrics.precision);
+    if (i > 0) cv::line(img, P(points[i - 1].metrics.recall, points[i - 1].metrics.precision), p, kBlue, 2, cv::LINE_AA);
+    const bool perfect = points[i].metrics.fp == 0;
+    cv::circle(img, p, 5, perfect ? kGreen : kRed, cv::FILLED, cv::LINE_AA);
+    if (i < labels.size()) Text(img, labels[i], p + cv::Point(7, (i % 2) ? 16 : -8), 0.4, kBlack);
+  }
+  Text(img, "green: precision 1 (no false positive)", {left + 10, top + 20}, 0.45, kGreen);
+  WritePng(path, img);
+}
+
+}  // namespace loopdetect::cli
