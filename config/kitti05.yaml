@@ -22,11 +22,15 @@ detector:
   k: 3
   dislocal_s: 2.0
   direct_index_levels_up: 2
+  # Improvements over DLoopDetector (verify_candidates: 1, pose_walk_steps: 0, min_inliers: 12
+  # reproduce it). Measured on the KITTI 05/06/07 renders, see the git log.
+  verify_candidates: 50      # verify the island's 50 best frames, keep the most inliers
+  pose_walk_steps: 30        # walk along the old path to where it passes the query (needs calib)
 verification:
   method: direct_index
   ratio: 0.6
   ransac_threshold_px: 2.0
-  min_inliers: 12
+  min_inliers: 30            # DLoopDetector: 12
   seed: 0
 ground_truth:
   radius_m: 4.0

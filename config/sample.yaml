@@ -8,6 +8,10 @@ vocabulary:
   file: ""                   # train k=10, L=5 on every 3rd frame of the sequence
   k: 10
   levels: 5
+detector:
+  # Verify the island's 50 best frames (DLoopDetector: 1). The pose walk (pose_walk_steps) is
+  # off: this sequence keeps every ~11th KITTI frame, ~10 m apart, too coarse for it.
+  verify_candidates: 50
 ground_truth:
   radius_m: 4.0
   min_gap_s: 10.0

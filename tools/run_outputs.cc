@@ -1,10 +1,13 @@
 #include "tools/run_outputs.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <ostream>
 #include <sstream>
+
+#include <Eigen/Core>
 
 #include "loopdetect/core/file_util.h"
 
@@ -24,14 +27,21 @@ std::int64_t DatasetIndex(const Dataset& dataset, std::int64_t position) {
 std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>& results) {
   std::ostringstream csv;
   csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
-         "consistent_entries,matches,features,flow_px,total_ms\n";
+         "consistent_entries,matches,features,flow_px,total_ms,has_pose,match_center_x,match_center_y,match_center_z,"
+         "rotation_deg\n";
   for (const DetectionResult& r : results) {
     csv << dataset.frame(r.query).index << ',' << Format("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
         << DatasetIndex(dataset, r.match) << ',' << Format("%.6g", r.score) << ',' << Format("%.6g", r.nss) << ','
         << r.verification.num_inliers << ',' << DatasetIndex(dataset, r.candidate) << ',' << Format("%.6g", r.expected_score)
         << ',' << DatasetIndex(dataset, r.island_first) << ',' << DatasetIndex(dataset, r.island_last) << ','
         << r.consistent_entries << ',' << r.verification.num_matches << ',' << r.num_features << ','
-        << Format("%.2f", r.inlier_flow_px) << ',' << Format("%.3f", r.times.total_ms) << '\n';
+        << Format("%.2f", r.inlier_flow_px) << ',' << Format("%.3f", r.times.total_ms) << ',';
+    // Direction of the match camera's centre in the query camera's frame (unit, monocular).
+    const GeometricVerificationResult& v = r.verification;
+    const Eigen::Vector3d c = v.has_pose ? Eigen::Vector3d(-(v.rotation.transpose() * v.translation)) : Eigen::Vector3d::Zero();
+    const double cos_angle = std::clamp((v.rotation.trace() - 1.0) / 2.0, -1.0, 1.0);
+    csv << (v.has_pose ? 1 : 0) << ',' << Format("%.4f", c.x()) << ',' << Format("%.4f", c.y()) << ','
+        << Format("%.4f", c.z()) << ',' << Format("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << '\n';
   }
   return csv.str();
 }

@@ -76,6 +76,28 @@ struct LoopDetectorOptions {
   // When > 0, reject a verified match whose median inlier flow exceeds this, pixels: the views
   // match but were taken far apart (the same street seen from metres away). 0 = off.
   double max_inlier_flow_px = 0.0;
+  // Improvement (0 = off, DLoopDetector has nothing like it; needs intrinsics and
+  // verification.estimate_pose). Pose walk: a forward camera matches the right street from metres
+  // behind (or ahead of) the nearest old frame, and the relative pose says which: the match
+  // camera's centre in the query camera's frame, c = -R^T t, points backwards (c_z < -cos) or
+  // forwards (c_z > cos). Then the frames after (before) the match along the old path are
+  // verified one by one, with the pose, up to `pose_walk_steps` frames, and the first one that is
+  // no longer behind (ahead) becomes the match: the old camera passes the query there. When the
+  // walk cannot get there (a frame fails verification, the eligible frames or the steps run out)
+  // the old path does not pass the query (the car left it) and the loop is rejected.
+  int pose_walk_steps = 0;
+  // The cosine of the cone around the optical axis (backwards / forwards) that counts as
+  // "behind" / "ahead", in (0, 1].
+  double pose_walk_cos = 0.7;
+  // Reject the loop when the walk does not reach the crossing (else keep the first match).
+  bool pose_walk_reject = true;
+  // Reject the loop when the walk's match keeps fewer than this fraction of the inliers of the
+  // frame it started from (0 = off), in [0, 1].
+  double pose_walk_min_inlier_fraction = 0.0;
+  // When > 0, after the walk, reject a match whose rotation-compensated median inlier flow (the
+  // parallax left by the translation between the views, pixels) exceeds this: at the crossing
+  // the translation is sideways, so large parallax means the old path passes metres away.
+  double pose_walk_max_flow_px = 0.0;
 
   void Check() const;  // InvalidArgumentError listing every bad field
 };

@@ -201,6 +201,11 @@ std::vector<Binding> MakeBindings() {
                    [](RunConfig& c, const std::string& v) { c.detector.candidate_selection = ParseCandidateSelection(Trim(v)); },
                    [](const RunConfig& c) { return std::string(ToString(c.detector.candidate_selection)); }));
   b.push_back(BindNumber("detector.max_inlier_flow_px", &RunConfig::detector, &L::max_inlier_flow_px));
+  b.push_back(BindInt("detector.pose_walk_steps", &RunConfig::detector, &L::pose_walk_steps));
+  b.push_back(BindNumber("detector.pose_walk_cos", &RunConfig::detector, &L::pose_walk_cos));
+  b.push_back(BindBool("detector.pose_walk_reject", &RunConfig::detector, &L::pose_walk_reject));
+  b.push_back(BindNumber("detector.pose_walk_min_inlier_fraction", &RunConfig::detector, &L::pose_walk_min_inlier_fraction));
+  b.push_back(BindNumber("detector.pose_walk_max_flow_px", &RunConfig::detector, &L::pose_walk_max_flow_px));
   // verification
   auto& bv = b;
   auto vint = [&](const std::string& name, int GeometricVerificationOptions::*field) {

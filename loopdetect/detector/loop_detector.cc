@@ -86,6 +86,11 @@ void LoopDetectorOptions::Check() const {
   require(max_distance_between_queries >= 1, "max_distance_between_queries must be >= 1");
   require(verify_candidates >= 1, "verify_candidates must be >= 1");
   require(max_inlier_flow_px >= 0.0, "max_inlier_flow_px must be >= 0");
+  require(pose_walk_steps >= 0, "pose_walk_steps must be >= 0");
+  require(pose_walk_cos > 0.0 && pose_walk_cos <= 1.0, "pose_walk_cos must be in (0, 1]");
+  require(pose_walk_min_inlier_fraction >= 0.0 && pose_walk_min_inlier_fraction <= 1.0,
+          "pose_walk_min_inlier_fraction must be in [0, 1]");
+  require(pose_walk_max_flow_px >= 0.0, "pose_walk_max_flow_px must be >= 0");
   if (!errors.empty()) throw InvalidArgumentError("invalid detector options:" + errors);
   verification.Check();
 }
@@ -138,11 +143,11 @@ void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, c
   if (r->consistent_entries <= options.k) return stop(DetectionStatus::kNoTemporalConsistency);
   r->times.islands_ms = MillisecondsSince(start);
   start = std::chrono::steady_clock::now();
-  VerifyIsland(*island, fv, features, factor, r);
+  VerifyIsland(*island, bow, fv, features, factor, r);
   r->times.verification_ms = MillisecondsSince(start);
 }
 
-void LoopDetector::Impl::VerifyIsland(const Island& island, const FeatureVector& fv, const Features& features,
+void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow, const FeatureVector& fv, const Features& features,
                                       double factor, DetectionResult* r) {
   // Candidates: the island's best frame first, then the next best scores.
   std::vector<QueryResult> candidates = island.members;
@@ -180,6 +185,10 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const FeatureVector&
   if (r->verification.verified && intrinsics && options.verification.estimate_pose) {
     const auto match = static_cast<FrameId>(r->candidate);
     r->verification = verifier.Verify(features, fv, frame_features[match], database.direct_index(match), intrinsics);
+    if (r->verification.verified && options.pose_walk_steps > 0 && !PoseWalk(bow, fv, features, r)) {
+      r->status = DetectionStatus::kFailedGeometry;
+      return;
+    }
   }
   if (r->verification.verified) {
     r->status = DetectionStatus::kLoop;
@@ -187,6 +196,62 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const FeatureVector&
   } else {
     r->status = DetectionStatus::kFailedGeometry;
   }
+}
+
+bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const {
+  // +1: the match is behind the query, -1: ahead, 0: neither (beside, or no pose).
+  auto side = [&](const GeometricVerificationResult& v) {
+    if (!v.has_pose) return 0;
+    const double cz = -(v.rotation.transpose() * v.translation).z();
+    return cz < -options.pose_walk_cos ? 1 : (cz > options.pose_walk_cos ? -1 : 0);
+  };
+  const int step = side(r->verification);
+  if (step != 0) {
+    const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
+    std::int64_t frame = r->candidate;
+    GeometricVerificationResult v;
+    bool crossed = false;
+    // The last frame still on the starting side: at the crossing, the old camera passed the query
+    // between it and `frame`; the one with more inliers is kept (frames may be metres apart).
+    std::int64_t before = r->candidate;
+    int before_inliers = r->verification.num_inliers;
+    for (int i = 0; i < options.pose_walk_steps && !crossed; ++i) {
+      if (frame + step < 0 || frame + step > last) break;
+      const auto f = static_cast<FrameId>(frame + step);
+      GeometricVerificationResult next = verifier.Verify(features, fv, frame_features[f], database.direct_index(f), intrinsics);
+      ++r->candidates_verified;
+      if (!next.verified) break;
+      crossed = side(next) != step;
+      if (!crossed) {
+        before = frame + step;
+        before_inliers = next.num_inliers;
+      }
+      frame += step;
+      v = std::move(next);
+    }
+    if (!crossed && options.pose_walk_reject) return false;
+    const int start_inliers = r->verification.num_inliers;
+    if (crossed) {
+      if (before_inliers > v.num_inliers) {  // the frame before the crossing is the better view
+        frame = before;
+        if (before != r->candidate) {
+          const auto f = static_cast<FrameId>(before);
+          v = verifier.Verify(features, fv, frame_features[f], database.direct_index(f), intrinsics);
+        }
+      }
+      if (frame != r->candidate) {
+        r->candidate = frame;
+        r->verification = std::move(v);
+        r->score = database.vocabulary().Score(bow, database.bow(static_cast<FrameId>(frame)));
+        r->nss = r->expected_score > 0 ? r->score / r->expected_score : r->score;
+      }
+    }
+    // Nearer the query the view should get better, not worse: losing most inliers on the way
+    // means the old path turns away from the query's.
+    if (r->verification.num_inliers < options.pose_walk_min_inlier_fraction * start_inliers) return false;
+  }
+  r->inlier_flow_px = MedianInlierFlow(r->verification, features, frame_features[static_cast<FrameId>(r->candidate)], intrinsics);
+  return options.pose_walk_max_flow_px <= 0 || r->inlier_flow_px <= options.pose_walk_max_flow_px;
 }
 
 LoopDetector::LoopDetector(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& options,

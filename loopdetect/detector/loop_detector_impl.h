@@ -29,8 +29,12 @@ struct LoopDetector::Impl {
   }
 
   void Detect(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r);
-  void VerifyIsland(const Island& island, const FeatureVector& fv, const Features& features, double factor,
+  void VerifyIsland(const Island& island, const BowVector& bow, const FeatureVector& fv, const Features& features, double factor,
                     DetectionResult* r);
+
+  // The pose walk (LoopDetectorOptions::pose_walk_steps) from the verified candidate r->candidate,
+  // whose verification (with pose) is r->verification. Returns false when the loop is rejected.
+  bool PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const;
 
   LoopDetectorOptions options;
   FeatureExtractor extractor;

@@ -1,0 +1,52 @@
+#include "loopdetect/loop_detector.h"
+
+#include <gtest/gtest.h>
+
+#include "loopdetect/config.h"
+#include "loopdetect/errors.h"
+
+namespace loopdetect {
+namespace {
+
+TEST(LoopDetectorOptions, PoseWalkIsOffByDefaultLikeDLoopDetector) {
+  const LoopDetectorOptions o;
+  EXPECT_EQ(o.pose_walk_steps, 0);
+  EXPECT_EQ(o.verify_candidates, 1);
+  EXPECT_DOUBLE_EQ(o.pose_walk_min_inlier_fraction, 0.0);
+  EXPECT_DOUBLE_EQ(o.pose_walk_max_flow_px, 0.0);
+  EXPECT_NO_THROW(o.Check());
+}
+
+TEST(LoopDetectorOptions, OutOfRangePoseWalkValuesAreAllListed) {
+  LoopDetectorOptions o;
+  o.pose_walk_steps = -1;
+  o.pose_walk_cos = 0.0;
+  o.pose_walk_min_inlier_fraction = 1.5;
+  o.pose_walk_max_flow_px = -2.0;
+  try {
+    o.Check();
+    FAIL() << "Check accepted bad pose walk options";
+  } catch (const InvalidArgumentError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("pose_walk_steps"), std::string::npos) << what;
+    EXPECT_NE(what.find("pose_walk_cos"), std::string::npos) << what;
+    EXPECT_NE(what.find("pose_walk_min_inlier_fraction"), std::string::npos) << what;
+    EXPECT_NE(what.find("pose_walk_max_flow_px"), std::string::npos) << what;
+  }
+}
+
+TEST(LoopDetectorOptions, EveryPoseWalkOptionHasAConfigKey) {
+  const RunConfig c = MakeRunConfig({"dataset.root=/data/kitti", "detector.pose_walk_steps=30", "detector.pose_walk_cos=0.5",
+                                     "detector.pose_walk_reject=false", "detector.pose_walk_min_inlier_fraction=0.25",
+                                     "detector.pose_walk_max_flow_px=80"});
+  EXPECT_EQ(c.detector.pose_walk_steps, 30);
+  EXPECT_DOUBLE_EQ(c.detector.pose_walk_cos, 0.5);
+  EXPECT_FALSE(c.detector.pose_walk_reject);
+  EXPECT_DOUBLE_EQ(c.detector.pose_walk_min_inlier_fraction, 0.25);
+  EXPECT_DOUBLE_EQ(c.detector.pose_walk_max_flow_px, 80.0);
+  EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_steps"), "30");
+  EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_reject"), "false");
+}
+
+}  // namespace
+}  // namespace loopdetect
