@@ -1,0 +1,107 @@
+// The pose walk on a synthetic street: a forward camera drives down a corridor of textured points
+// twice; on the second pass every verified match must be the old frame at the query's position.
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "loopdetect/core/random.h"
+#include "loopdetect/loop_detector.h"
+#include "test/test_util.h"
+
+namespace loopdetect {
+namespace {
+
+struct Street {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Descriptor256> descriptors;
+};
+
+Street MakeStreet(std::uint64_t seed) {
+  internal::Random rng(seed);
+  Street s;
+  for (int i = 0; i < 6000; ++i) {
+    const double side = rng.Uniform() < 0.5 ? -1.0 : 1.0;
+    s.points.emplace_back(side * (3.0 + 6.0 * rng.Uniform()), -3.0 + 4.5 * rng.Uniform(), 90.0 * rng.Uniform());
+    s.descriptors.push_back(test::RandomDescriptor(rng));
+  }
+  return s;
+}
+
+const CameraIntrinsics kCamera{400.0, 400.0, 320.0, 240.0};
+
+// The view from (0, 0, z) looking down +z, 640x480, with a few descriptor bits flipped.
+Features View(const Street& s, double z, internal::Random& rng) {
+  Features f;
+  f.image_width = 640;
+  f.image_height = 480;
+  for (std::size_t i = 0; i < s.points.size(); ++i) {
+    const Eigen::Vector3d p = s.points[i] - Eigen::Vector3d(0, 0, z);
+    if (p.z() < 1.0 || p.z() > 30.0) continue;
+    const double u = kCamera.fx * p.x() / p.z() + kCamera.cx, v = kCamera.fy * p.y() / p.z() + kCamera.cy;
+    if (u < 0 || u >= 640 || v < 0 || v >= 480) continue;
+    Keypoint k;
+    k.x = static_cast<float>(u + 0.3 * (rng.Uniform() - 0.5));
+    k.y = static_cast<float>(v + 0.3 * (rng.Uniform() - 0.5));
+    k.size = 31.f;
+    f.keypoints.push_back(k);
+    Descriptor256 d = s.descriptors[i];
+    for (int flip = 0; flip < 3; ++flip) {
+      const int bit = static_cast<int>(rng.Below(256));
+      d.words[bit >> 6] ^= std::uint64_t{1} << (bit & 63);
+    }
+    f.descriptors.push_back(d);
+  }
+  return f;
+}
+
+// Runs both passes (first z = 0..50 m, 1 m and 1 s apart; then again 100 s later) and returns,
+// per detected loop on the first (`pass` 0) or second pass, the distance between the query and
+// its match, metres.
+std::vector<double> LoopDistances(const LoopDetectorOptions& options, int pass) {
+  const Street street = MakeStreet(7);
+  internal::Random rng(11);
+  std::vector<Features> frames;
+  std::vector<double> z;
+  for (int p = 0; p < 2; ++p)
+    for (int i = 0; i <= 50; ++i) {
+      z.push_back(i);
+      frames.push_back(View(street, i, rng));
+    }
+  std::vector<std::vector<Descriptor256>> training;
+  for (const Features& f : frames) training.push_back(f.descriptors);
+  VocabularyTrainOptions vo;
+  vo.branching = 8;
+  vo.levels = 4;
+  auto vocabulary = std::make_shared<const Vocabulary>(Vocabulary::Train(training, vo));
+  LoopDetector detector(vocabulary, options, {}, kCamera);
+  std::vector<double> distances;
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const double t = f <= 50 ? static_cast<double>(f) : 100.0 + static_cast<double>(f - 51);
+    const DetectionResult r = detector.Process(frames[f], t);
+    if ((f > 50) == (pass == 1) && r.status == DetectionStatus::kLoop) distances.push_back(std::abs(z[f] - z[static_cast<std::size_t>(r.match)]));
+  }
+  return distances;
+}
+
+TEST(PoseWalk, EveryLoopOfTheRevisitMatchesTheOldFrameAtTheQuerysPosition) {
+  LoopDetectorOptions options;
+  options.pose_walk_steps = 30;
+  const std::vector<double> distances = LoopDistances(options, 1);
+  ASSERT_GE(distances.size(), 20u);
+  for (double d : distances) EXPECT_LE(d, 1.0);
+}
+
+// Driving straight ahead, frames a few seconds old see the same street from metres behind:
+// DLoopDetector reports them as loops; the walk finds that the old path never reaches the query.
+TEST(PoseWalk, MatchesFromBehindOnAStraightFirstDriveAreRejected) {
+  LoopDetectorOptions options;
+  ASSERT_GE(LoopDistances(options, 0).size(), 10u);
+  options.pose_walk_steps = 30;
+  EXPECT_TRUE(LoopDistances(options, 0).empty());
+}
+
+}  // namespace
+}  // namespace loopdetect
