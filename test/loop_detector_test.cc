@@ -215,3 +215,33 @@ TEST(LoopDetectorOptions, InvalidValuesAreAllListed) {
 
 }  // namespace
 }  // namespace loopdetect
+
+namespace loopdetect {
+namespace {
+
+TEST(ReplayCache, SharedAcrossSettingsGivesExactlyTheUncachedDecisions) {
+  const auto cache = MakeReplayCache();
+  for (double alpha : {0.2, 0.4, 0.2}) {
+    LoopDetectorOptions o = DemoOptions();
+    o.alpha = alpha;
+    o.verify_candidates = 5;
+    LoopDetector plain(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+    LoopDetector cached(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+    cached.UseReplayCache(cache);
+    ExpectSameDecisions(RunDetector(&cached, 0, Demo().dataset.size()), RunDetector(&plain, 0, Demo().dataset.size()));
+  }
+  EXPECT_GT(GetReplayCacheStats(*cache).reused, 0u);
+}
+
+TEST(ReplayCache, RefusesAFrameThatDiffersFromTheCachedOne) {
+  const auto cache = MakeReplayCache();
+  LoopDetector first(Demo().vocabulary, DemoOptions());
+  first.UseReplayCache(cache);
+  first.Process(Demo().features[0], 0.0);
+  LoopDetector second(Demo().vocabulary, DemoOptions());
+  second.UseReplayCache(cache);
+  EXPECT_THROW(second.Process(Demo().features[1], 0.0), InvalidArgumentError);
+}
+
+}  // namespace
+}  // namespace loopdetect

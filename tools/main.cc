@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   Action action;
   AddVocabCommands(app, &action);
   AddRunCommand(app, &action);
+  AddSweepCommand(app, &action);
   AddBenchCommand(app, &action);
   try {
     app.parse(argc, argv);

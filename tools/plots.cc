@@ -146,22 +146,33 @@ void WriteTrajectoryPlot(const std::string& path, const std::string& title, cons
 
 void WritePrPlot(const std::string& path, const std::string& title, const std::vector<PrPoint>& points,
                  const std::vector<std::string>& labels) {
-  const int W = 900, H = 720, left = 80, right = 40, top = 60, bottom = 70;
+  const int W = 900, H = 720, left = 80, right = 40, top = 70, bottom = 70;
   cv::Mat img(H, W, CV_8UC3, kWhite);
-  Text(img, title, {left, 35}, 0.65, kBlack, 2);
-  auto P = [&](double recall, double precision) {
-    return cv::Point(static_cast<int>(left + recall * (W - left - right)), static_cast<int>(H - bottom - precision * (H - top - bottom)));
-  };
-  for (int t = 0; t <= 10; ++t) {
-    const double v = t / 10.0;
-    cv::line(img, P(v, 0), P(v, 1), kLightGrey, 1);
-    cv::line(img, P(0, v), P(1, v), kLightGrey, 1);
-    Text(img, Fmt("%.1f", v), P(v, 0) + cv::Point(-10, 20), 0.45, kGrey);
-    Text(img, Fmt("%.1f", v), P(0, v) + cv::Point(-38, 5), 0.45, kGrey);
+  Text(img, title, {left, 30}, 0.65, kBlack, 2);
+  // Axes zoomed to the data (in steps of 0.1) so that a curve near precision 1 stays readable.
+  double r0 = 1.0, p0 = 1.0;
+  for (const PrPoint& p : points) {
+    r0 = std::min(r0, p.metrics.recall);
+    p0 = std::min(p0, p.metrics.precision);
   }
-  cv::rectangle(img, P(0, 1), P(1, 0), kBlack, 1);
+  r0 = std::max(0.0, std::floor(r0 * 10 - 1e-9) / 10 - 0.1);
+  p0 = std::max(0.0, std::floor(p0 * 10 - 1e-9) / 10 - 0.1);
+  auto P = [&](double recall, double precision) {
+    return cv::Point(static_cast<int>(left + (recall - r0) / (1 - r0) * (W - left - right)),
+                     static_cast<int>(H - bottom - (precision - p0) / (1 - p0) * (H - top - bottom)));
+  };
+  const double rs = (1 - r0) > 0.45 ? 0.1 : 0.05, ps = (1 - p0) > 0.45 ? 0.1 : 0.05;
+  for (double v = r0; v <= 1 + 1e-9; v += rs) {
+    cv::line(img, P(v, p0), P(v, 1), kLightGrey, 1);
+    Text(img, Fmt("%.2f", v), P(v, p0) + cv::Point(-14, 20), 0.45, kGrey);
+  }
+  for (double v = p0; v <= 1 + 1e-9; v += ps) {
+    cv::line(img, P(r0, v), P(1, v), kLightGrey, 1);
+    Text(img, Fmt("%.2f", v), P(r0, v) + cv::Point(-45, 5), 0.45, kGrey);
+  }
+  cv::rectangle(img, P(r0, 1), P(1, p0), kBlack, 1);
   Text(img, "recall", {W / 2 - 20, H - 20}, 0.6);
-  Text(img, "precision", {10, top - 15}, 0.6);
+  Text(img, "precision", {10, top - 12}, 0.55);
   for (std::size_t i = 0; i < points.size(); ++i) {
     const cv::Point p = P(points[i].metrics.recall, points[i].metrics.precision);
     if (i > 0) cv::line(img, P(points[i - 1].metrics.recall, points[i - 1].metrics.precision), p, kBlue, 2, cv::LINE_AA);
@@ -169,7 +180,7 @@ void WritePrPlot(const std::string& path, const std::string& title, const std::v
     cv::circle(img, p, 5, perfect ? kGreen : kRed, cv::FILLED, cv::LINE_AA);
     if (i < labels.size()) Text(img, labels[i], p + cv::Point(7, (i % 2) ? 16 : -8), 0.4, kBlack);
   }
-  Text(img, "green: precision 1 (no false positive)", {left + 10, top + 20}, 0.45, kGreen);
+  Text(img, "green: precision 1 (no false positive)", {left + 10, H - bottom - 12}, 0.45, kGreen);
   WritePng(path, img);
 }
 

@@ -24,7 +24,9 @@
 #include "tools/feature_cache.h"
 #include "tools/feature_pipeline.h"
 #include "tools/progress_bar.h"
+#include "tools/report.h"
 #include "tools/run_outputs.h"
+#include "tools/run_setup.h"
 
 namespace loopdetect::cli {
 namespace {
@@ -39,66 +41,6 @@ struct RunArgs {
   std::string cache;
 };
 
-
-std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const Dataset& dataset,
-                                                  const std::vector<Features>* cached) {
-  std::vector<std::size_t> frames;
-  for (std::size_t i = 0; i < dataset.size(); i += static_cast<std::size_t>(config.vocabulary.train_step)) frames.push_back(i);
-  std::cerr << "no vocabulary file given: training a k=" << config.vocabulary.train.branching
-            << " L=" << config.vocabulary.train.levels << " vocabulary on " << frames.size()
-            << " frames of the sequence itself (every " << config.vocabulary.train_step << ")\n";
-  std::vector<std::vector<Descriptor256>> descriptors(frames.size());
-  if (cached) {
-    for (std::size_t i = 0; i < frames.size(); ++i) descriptors[i] = (*cached)[frames[i]].descriptors;
-  } else {
-    ProgressBar bar("vocab features", frames.size());
-    std::atomic<std::size_t> done{0};
-    internal::ParallelForChunks(frames.size(), internal::ResolveThreads(config.vocabulary.train.num_threads), 4,
-                                [&](std::size_t begin, std::size_t end) {
-                                  const FeatureExtractor extractor(config.features);
-                                  for (std::size_t i = begin; i < end; ++i) {
-                                    descriptors[i] = extractor.Extract(dataset.LoadImage(frames[i])).descriptors;
-                                    bar.Update(++done);
-                                  }
-                                });
-  }
-  std::size_t total = 0;
-  for (const auto& d : descriptors) total += d.size();
-  ProgressBar bar("vocab k-means", total * static_cast<std::size_t>(config.vocabulary.train.levels));
-  auto vocabulary = std::make_shared<Vocabulary>(
-      Vocabulary::Train(descriptors, config.vocabulary.train, [&](std::size_t done, std::size_t) { bar.Update(done); }));
-  bar.Finish();
-  return vocabulary;
-}
-
-// The run's vocabulary: the configured file, else one trained on the sequence (taken from the
-// cache when an identical training was cached). A trained one is saved as OUT/vocabulary.ldv.
-std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const RunArgs& args,
-                                                const std::string& feature_key, const std::vector<Features>* cached) {
-  if (!config.vocabulary.file.empty()) return std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
-  std::string cache_path;
-  if (!args.cache.empty()) {
-    const std::string training = feature_key + GetConfigValue(config, "vocabulary.k") + GetConfigValue(config, "vocabulary.levels") +
-                                 GetConfigValue(config, "vocabulary.weighting") + GetConfigValue(config, "vocabulary.scoring") +
-                                 GetConfigValue(config, "vocabulary.seed") + GetConfigValue(config, "vocabulary.train_step") +
-                                 GetConfigValue(config, "vocabulary.max_iterations");
-    char key[17];
-    std::snprintf(key, sizeof(key), "%016llx", static_cast<unsigned long long>(internal::Hash64(training.data(), training.size())));
-    std::filesystem::create_directories(args.cache);
-    cache_path = args.cache + "/vocabulary_" + key + ".ldv";
-  }
-  std::shared_ptr<const Vocabulary> vocabulary;
-  if (!cache_path.empty() && std::filesystem::exists(cache_path)) {
-    std::cerr << "vocabulary: trained on this sequence, from the cache " << cache_path << "\n";
-    vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(cache_path));
-  } else {
-    vocabulary = TrainOnSequence(config, dataset, cached);
-    if (!cache_path.empty()) vocabulary->Save(cache_path);
-  }
-  vocabulary->Save(args.out + "/vocabulary.ldv");
-  std::cerr << "vocabulary: " << vocabulary->num_words() << " words, saved to " << args.out << "/vocabulary.ldv\n";
-  return vocabulary;
-}
 
 int RunDetector(const RunArgs& args) {
   std::vector<std::string> overrides;
@@ -123,7 +65,7 @@ int RunDetector(const RunArgs& args) {
     std::cerr << "features: " << (cached ? "from the cache" : "not cached yet") << " (key " << feature_key << ")\n";
   }
   const std::shared_ptr<const Vocabulary> vocabulary =
-      RunVocabulary(config, dataset, args, feature_key, cached ? &*cached : nullptr);
+      RunVocabulary(config, dataset, args.out, args.cache, feature_key, cached ? &*cached : nullptr);
 
   LoopDetector detector(vocabulary, config.detector, config.features, dataset.intrinsics());
   std::vector<DetectionResult> results;
@@ -150,6 +92,7 @@ int RunDetector(const RunArgs& args) {
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
 
   RunOutputs outputs = WriteRunOutputs(args.out, config, dataset, results);
+  WriteRunReport(args.out, config, outputs, results.size(), wall_s);
   PrintRunSummary(std::cout, config, dataset, results, outputs, wall_s);
   return kExitOk;
 }

@@ -137,6 +137,16 @@ struct DetectorStats {
   std::size_t postings = 0;
 };
 
+// Memo for replaying the same frames with many decision settings (loopdetect sweep); see
+// UseReplayCache(). Opaque outside the library.
+class ReplayCache;
+std::shared_ptr<ReplayCache> MakeReplayCache();
+struct ReplayCacheStats {
+  std::size_t verifications = 0;  // geometric verifications computed
+  std::size_t reused = 0;         // verifications answered from the cache
+};
+ReplayCacheStats GetReplayCacheStats(const ReplayCache& cache);
+
 class LoopDetector {
  public:
   LoopDetector(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& options,
@@ -163,6 +173,11 @@ class LoopDetector {
   static LoopDetector Load(const std::string& path, std::shared_ptr<const Vocabulary> vocabulary,
                            const LoopDetectorOptions& options, const FeatureExtractorOptions& feature_options = {},
                            std::optional<CameraIntrinsics> intrinsics = std::nullopt);
+
+  // Shares bags of words, query results and verifications with other detectors that process
+  // the same frames in the same order (only the decision settings differ). Decisions are exactly
+  // those taken without the cache; it only saves time. Not thread-safe across detectors.
+  void UseReplayCache(std::shared_ptr<ReplayCache> cache);
 
   const LoopDetectorOptions& options() const;
   const Database& database() const;

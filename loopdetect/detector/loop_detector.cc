@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <functional>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <mutex>
 #include <stdexcept>
@@ -10,6 +11,7 @@
 #include <Eigen/LU>
 
 #include "loopdetect/detector/loop_detector_impl.h"
+#include "loopdetect/core/checksum.h"
 #include "loopdetect/errors.h"
 
 namespace loopdetect {
@@ -104,7 +106,7 @@ void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, c
     return;
   }
   auto start = std::chrono::steady_clock::now();
-  std::vector<QueryResult> matches = database.Query(bow, options.max_db_results, last);
+  std::vector<QueryResult> matches = CachedQuery(bow, last);
   r->times.query_ms = MillisecondsSince(start);
   if (matches.empty()) {
     r->status = DetectionStatus::kNoDatabaseResults;
@@ -159,8 +161,7 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
   bool have_best = false;
   for (const QueryResult& c : candidates) {
     const bool with_pose = options.candidate_selection == CandidateSelection::kLeastFlow && intrinsics;
-    GeometricVerificationResult v = with_pose ? verifier.Verify(features, fv, frame_features[c.frame], database.direct_index(c.frame), intrinsics)
-                                              : verifier.Verify(features, fv, frame_features[c.frame], database.direct_index(c.frame));
+    GeometricVerificationResult v = VerifyAgainst(features, fv, c.frame, with_pose);
     ++r->candidates_verified;
     const double flow = MedianInlierFlow(v, features, frame_features[c.frame], intrinsics);
     bool better = !have_best || (v.verified && !r->verification.verified);
@@ -184,7 +185,7 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
   }
   if (r->verification.verified && intrinsics && options.verification.estimate_pose) {
     const auto match = static_cast<FrameId>(r->candidate);
-    r->verification = verifier.Verify(features, fv, frame_features[match], database.direct_index(match), intrinsics);
+    r->verification = VerifyAgainst(features, fv, match, true);
     if (r->verification.verified && options.pose_walk_steps > 0 && !PoseWalk(bow, fv, features, r)) {
       r->status = DetectionStatus::kFailedGeometry;
       return;
@@ -218,7 +219,7 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
     for (int i = 0; i < options.pose_walk_steps && !crossed; ++i) {
       if (frame + step < 0 || frame + step > last) break;
       const auto f = static_cast<FrameId>(frame + step);
-      GeometricVerificationResult next = verifier.Verify(features, fv, frame_features[f], database.direct_index(f), intrinsics);
+      GeometricVerificationResult next = VerifyAgainst(features, fv, f, true);
       ++r->candidates_verified;
       if (!next.verified) break;
       crossed = side(next) != step;
@@ -236,7 +237,7 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
         frame = before;
         if (before != r->candidate) {
           const auto f = static_cast<FrameId>(before);
-          v = verifier.Verify(features, fv, frame_features[f], database.direct_index(f), intrinsics);
+          v = VerifyAgainst(features, fv, f, true);
         }
       }
       if (frame != r->candidate) {
@@ -252,6 +253,72 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
   }
   r->inlier_flow_px = MedianInlierFlow(r->verification, features, frame_features[static_cast<FrameId>(r->candidate)], intrinsics);
   return options.pose_walk_max_flow_px <= 0 || r->inlier_flow_px <= options.pose_walk_max_flow_px;
+}
+
+GeometricVerificationResult LoopDetector::Impl::VerifyAgainst(const Features& features, const FeatureVector& fv,
+                                                               FrameId candidate, bool with_pose) const {
+  const std::optional<CameraIntrinsics> k = with_pose ? intrinsics : std::nullopt;
+  if (!replay) return verifier.Verify(features, fv, frame_features[candidate], database.direct_index(candidate), k);
+  const auto query = static_cast<FrameId>(database.size());  // the frame being processed
+  const auto key = std::make_tuple(verification_key, options.direct_index_levels_up, query, candidate, k.has_value());
+  auto it = replay->verifications.find(key);
+  if (it != replay->verifications.end()) {
+    ++replay->hits;
+    return it->second;
+  }
+  ++replay->misses;
+  GeometricVerificationResult v = verifier.Verify(features, fv, frame_features[candidate], database.direct_index(candidate), k);
+  replay->verifications.emplace(key, v);
+  return v;
+}
+
+std::vector<QueryResult> LoopDetector::Impl::CachedQuery(const BowVector& bow, std::int64_t last) const {
+  if (!replay) return database.Query(bow, options.max_db_results, last);
+  const auto key = std::make_tuple(static_cast<FrameId>(database.size()), options.max_db_results, last);
+  auto it = replay->queries.find(key);
+  if (it != replay->queries.end()) return it->second;
+  auto results = database.Query(bow, options.max_db_results, last);
+  replay->queries.emplace(key, results);
+  return results;
+}
+
+void LoopDetector::Impl::CachedTransform(const Features& features, BowVector* bow, FeatureVector* fv) const {
+  const int level = options.direct_index_levels_up;
+  if (!replay) return database.vocabulary().Transform(features.descriptors, level, bow, fv);
+  const std::size_t frame = database.size();
+  const std::uint64_t hash = DescriptorHash(features);
+  auto& cached = replay->transforms[level];
+  if (frame < cached.size()) {
+    if (cached[frame].descriptor_hash != hash)
+      throw InvalidArgumentError("replay cache: frame " + std::to_string(frame) + " differs from the frame cached before");
+    *bow = cached[frame].bow;
+    *fv = cached[frame].direct_index;
+    return;
+  }
+  database.vocabulary().Transform(features.descriptors, level, bow, fv);
+  if (frame == cached.size()) cached.push_back({hash, *bow, *fv});
+}
+
+std::string VerificationKey(const GeometricVerificationOptions& o) {
+  char buffer[512];
+  std::snprintf(buffer, sizeof(buffer), "%d|%d|%.17g|%d|%.17g|%.17g|%d|%llu|%d|%.17g|%d|%d|%.17g|%d", static_cast<int>(o.method),
+                o.max_hamming, o.ratio, o.mutual ? 1 : 0, o.ransac_threshold_px, o.ransac_confidence, o.ransac_max_iterations,
+                static_cast<unsigned long long>(o.seed), o.min_inliers, o.min_inlier_ratio, o.estimate_pose ? 1 : 0,
+                o.ceres_max_iterations, o.pose_loss_scale_px, o.pose_essential_ransacs);
+  return buffer;
+}
+
+std::uint64_t DescriptorHash(const Features& features) {
+  return internal::Hash64(features.descriptors.data(), features.descriptors.size() * sizeof(Descriptor256));
+}
+
+std::shared_ptr<ReplayCache> MakeReplayCache() { return std::make_shared<ReplayCache>(); }
+ReplayCacheStats GetReplayCacheStats(const ReplayCache& cache) { return {cache.misses, cache.hits}; }
+
+void LoopDetector::UseReplayCache(std::shared_ptr<ReplayCache> cache) {
+  impl_->replay = std::move(cache);
+  impl_->verification_key = VerificationKey(impl_->options.verification) + "|" +
+                            std::to_string(impl_->database.vocabulary().checksum());
 }
 
 LoopDetector::LoopDetector(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& options,
@@ -287,7 +354,7 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
   r.times.features_ms = features_ms;
   BowVector bow;
   FeatureVector fv;
-  d.database.vocabulary().Transform(features.descriptors, d.options.direct_index_levels_up, &bow, &fv);
+  d.CachedTransform(features, &bow, &fv);
   r.times.transform_ms = MillisecondsSince(start);
   d.Detect(bow, fv, features, &r);
   d.database.Add(bow, fv);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "loopdetect/loop_detector.h"
+#include "loopdetect/detector/replay_cache.h"
 
 namespace loopdetect {
 
@@ -34,6 +35,13 @@ struct LoopDetector::Impl {
 
   // The pose walk (LoopDetectorOptions::pose_walk_steps) from the verified candidate r->candidate,
   // whose verification (with pose) is r->verification. Returns false when the loop is rejected.
+  // Verification of the frame being processed against an earlier one, through the replay cache
+  // when one is set.
+  GeometricVerificationResult VerifyAgainst(const Features& features, const FeatureVector& fv, FrameId candidate,
+                                            bool with_pose) const;
+  std::vector<QueryResult> CachedQuery(const BowVector& bow, std::int64_t last) const;
+  void CachedTransform(const Features& features, BowVector* bow, FeatureVector* fv) const;
+
   bool PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const;
 
   LoopDetectorOptions options;
@@ -48,6 +56,8 @@ struct LoopDetector::Impl {
 
   mutable std::shared_mutex results_mutex;
   std::vector<DetectionResult> results;
+  std::shared_ptr<ReplayCache> replay;
+  std::string verification_key;
   std::size_t num_loops = 0;
   std::size_t num_postings = 0;
 };

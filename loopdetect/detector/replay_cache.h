@@ -1,0 +1,44 @@
+// Memo shared by detectors that replay the same frames with different decision settings
+// (`loopdetect sweep`): bags of words per frame, database query results and geometric
+// verifications per (query, candidate) pair. Whatever the settings, a detector using it takes
+// exactly the decisions it would take without it: every entry is keyed by all the inputs it
+// depends on, and frames are checked to be the same by a hash of their descriptors.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <tuple>
+#include <unordered_map>
+#include <vector>
+
+#include "loopdetect/bow_vector.h"
+#include "loopdetect/database.h"
+#include "loopdetect/features.h"
+#include "loopdetect/geometric_verification.h"
+#include "loopdetect/loop_detector.h"
+
+namespace loopdetect {
+
+class ReplayCache {
+ public:
+  struct Transform {
+    std::uint64_t descriptor_hash = 0;
+    BowVector bow;
+    FeatureVector direct_index;
+  };
+  // Bags of frame f for a direct-index level (frame f = the f-th frame processed).
+  std::map<int, std::vector<Transform>> transforms;
+  // (frame, max results, last eligible frame) -> results.
+  std::map<std::tuple<FrameId, int, std::int64_t>, std::vector<QueryResult>> queries;
+  // (verification options key, direct-index level, query, candidate, with pose) -> result.
+  std::map<std::tuple<std::string, int, FrameId, FrameId, bool>, GeometricVerificationResult> verifications;
+  std::size_t hits = 0;
+  std::size_t misses = 0;
+};
+
+// All fields of the options that change a verification's result, as text.
+std::string VerificationKey(const GeometricVerificationOptions& o);
+std::uint64_t DescriptorHash(const Features& features);
+
+}  // namespace loopdetect

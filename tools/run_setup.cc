@@ -1,0 +1,78 @@
+#include "tools/run_setup.h"
+
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "loopdetect/core/checksum.h"
+#include "loopdetect/core/parallel.h"
+#include "tools/feature_cache.h"
+#include "tools/progress_bar.h"
+
+namespace loopdetect::cli {
+namespace {
+
+std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const Dataset& dataset,
+                                                  const std::vector<Features>* cached) {
+  std::vector<std::size_t> frames;
+  for (std::size_t i = 0; i < dataset.size(); i += static_cast<std::size_t>(config.vocabulary.train_step)) frames.push_back(i);
+  std::cerr << "no vocabulary file given: training a k=" << config.vocabulary.train.branching
+            << " L=" << config.vocabulary.train.levels << " vocabulary on " << frames.size()
+            << " frames of the sequence itself (every " << config.vocabulary.train_step << ")\n";
+  std::vector<std::vector<Descriptor256>> descriptors(frames.size());
+  if (cached) {
+    for (std::size_t i = 0; i < frames.size(); ++i) descriptors[i] = (*cached)[frames[i]].descriptors;
+  } else {
+    ProgressBar bar("vocab features", frames.size());
+    std::atomic<std::size_t> done{0};
+    internal::ParallelForChunks(frames.size(), internal::ResolveThreads(config.vocabulary.train.num_threads), 4,
+                                [&](std::size_t begin, std::size_t end) {
+                                  const FeatureExtractor extractor(config.features);
+                                  for (std::size_t i = begin; i < end; ++i) {
+                                    descriptors[i] = extractor.Extract(dataset.LoadImage(frames[i])).descriptors;
+                                    bar.Update(++done);
+                                  }
+                                });
+  }
+  std::size_t total = 0;
+  for (const auto& d : descriptors) total += d.size();
+  ProgressBar bar("vocab k-means", total * static_cast<std::size_t>(config.vocabulary.train.levels));
+  auto vocabulary = std::make_shared<Vocabulary>(
+      Vocabulary::Train(descriptors, config.vocabulary.train, [&](std::size_t done, std::size_t) { bar.Update(done); }));
+  bar.Finish();
+  return vocabulary;
+}
+
+}  // namespace
+
+std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& out_dir,
+                                                const std::string& cache_dir, const std::string& feature_key,
+                                                const std::vector<Features>* cached) {
+  if (!config.vocabulary.file.empty()) return std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
+  std::string cache_path;
+  if (!cache_dir.empty()) {
+    const std::string training = feature_key + GetConfigValue(config, "vocabulary.k") + GetConfigValue(config, "vocabulary.levels") +
+                                 GetConfigValue(config, "vocabulary.weighting") + GetConfigValue(config, "vocabulary.scoring") +
+                                 GetConfigValue(config, "vocabulary.seed") + GetConfigValue(config, "vocabulary.train_step") +
+                                 GetConfigValue(config, "vocabulary.max_iterations");
+    char key[17];
+    std::snprintf(key, sizeof(key), "%016llx", static_cast<unsigned long long>(internal::Hash64(training.data(), training.size())));
+    std::filesystem::create_directories(cache_dir);
+    cache_path = cache_dir + "/vocabulary_" + key + ".ldv";
+  }
+  std::shared_ptr<const Vocabulary> vocabulary;
+  if (!cache_path.empty() && std::filesystem::exists(cache_path)) {
+    std::cerr << "vocabulary: trained on this sequence, from the cache " << cache_path << "\n";
+    vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(cache_path));
+  } else {
+    vocabulary = TrainOnSequence(config, dataset, cached);
+    if (!cache_path.empty()) vocabulary->Save(cache_path);
+  }
+  vocabulary->Save(out_dir + "/vocabulary.ldv");
+  std::cerr << "vocabulary: " << vocabulary->num_words() << " words, saved to " << out_dir << "/vocabulary.ldv\n";
+  return vocabulary;
+}
+
+
+}  // namespace loopdetect::cli

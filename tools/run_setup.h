@@ -1,0 +1,22 @@
+// What `run`, `sweep` and `bench` share before the detector starts: the vocabulary.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "loopdetect/config.h"
+#include "loopdetect/dataset.h"
+#include "loopdetect/features.h"
+#include "loopdetect/vocabulary.h"
+
+namespace loopdetect::cli {
+
+// The run's vocabulary: vocabulary.file when set, else one trained on every train_step-th frame
+// of the sequence (from `cached` features when given, else extracted), taken from `cache_dir`
+// when an identical training was cached there. A trained one is saved as OUT/vocabulary.ldv.
+std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& out_dir,
+                                                const std::string& cache_dir, const std::string& feature_key,
+                                                const std::vector<Features>* cached);
+
+}  // namespace loopdetect::cli

@@ -1,0 +1,240 @@
+// loopdetect sweep: runs a grid of decision settings over one sequence. Features, the vocabulary,
+// bags of words and database queries do not depend on the decision thresholds: they are computed
+// once (features and vocabulary also cached on disk with --cache) and shared, as are geometric
+// verifications per (query, candidate) pair, so a 12-value sweep costs little more than one run.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <sstream>
+
+#include "loopdetect/config.h"
+#include "loopdetect/core/file_util.h"
+#include "loopdetect/dataset.h"
+#include "loopdetect/loop_detector.h"
+#include "loopdetect/metrics.h"
+#include "loopdetect/pr_curve.h"
+#include "tools/commands.h"
+#include "tools/feature_cache.h"
+#include "tools/feature_pipeline.h"
+#include "tools/plots.h"
+#include "tools/progress_bar.h"
+#include "tools/report.h"
+#include "tools/run_outputs.h"
+#include "tools/run_setup.h"
+
+namespace loopdetect::cli {
+namespace {
+
+struct SweepArgs {
+  std::string config;
+  std::string dataset_root;
+  std::string sequence;
+  std::string vocabulary;
+  std::vector<std::string> sets;
+  std::vector<std::string> params;
+  std::string cache;
+  std::string out;
+};
+
+struct Param {
+  std::string key;
+  std::vector<std::string> values;
+};
+
+std::string FormatNumber(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.10g", v);
+  return buffer;
+}
+
+// "key=a:b:step" (inclusive numeric range) or "key=v1,v2,...".
+Param ParseParam(const std::string& text) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == text.size())
+    throw InvalidArgumentError("--param " + text + ": expected key=start:stop:step or key=v1,v2,...");
+  Param p{text.substr(0, eq), {}};
+  const std::string spec = text.substr(eq + 1);
+  const std::string section = p.key.substr(0, p.key.find('.'));
+  if (section != "detector" && section != "verification" && section != "ground_truth")
+    throw InvalidArgumentError("--param " + p.key + ": only detector.*, verification.* and ground_truth.* keys can be swept "
+                               "(features and vocabularies need separate runs)");
+  if (std::count(spec.begin(), spec.end(), ':') == 2) {
+    double start = 0, stop = 0, step = 0;
+    char tail = 0;
+    if (std::sscanf(spec.c_str(), "%lf:%lf:%lf%c", &start, &stop, &step, &tail) != 3 || !(step > 0) || stop < start)
+      throw InvalidArgumentError("--param " + text + ": expected start:stop:step with step > 0 and stop >= start");
+    const auto count = static_cast<long>(std::floor((stop - start) / step + 1e-9)) + 1;
+    if (count > 1000) throw InvalidArgumentError("--param " + text + ": more than 1000 values");
+    for (long i = 0; i < count; ++i) p.values.push_back(FormatNumber(start + static_cast<double>(i) * step));
+  } else {
+    std::stringstream list(spec);
+    std::string v;
+    while (std::getline(list, v, ',')) p.values.push_back(v);
+  }
+  if (p.values.empty()) throw InvalidArgumentError("--param " + text + ": no values");
+  return p;
+}
+
+// Cartesian product of the parameters' values, the first parameter varying slowest.
+std::vector<std::vector<std::string>> Grid(const std::vector<Param>& params) {
+  std::vector<std::vector<std::string>> grid = {{}};
+  for (const Param& p : params) {
+    std::vector<std::vector<std::string>> next;
+    for (const auto& row : grid)
+      for (const std::string& v : p.values) {
+        next.push_back(row);
+        next.back().push_back(v);
+      }
+    grid = std::move(next);
+  }
+  return grid;
+}
+
+std::string Json(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) out += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+  return out + "\"";
+}
+
+int RunSweep(const SweepArgs& args) {
+  std::vector<Param> params;
+  for (const std::string& text : args.params) params.push_back(ParseParam(text));
+  if (params.empty()) throw InvalidArgumentError("sweep needs at least one --param");
+  std::vector<std::string> overrides;
+  if (!args.dataset_root.empty()) overrides.push_back("dataset.root=" + args.dataset_root);
+  if (!args.sequence.empty()) overrides.push_back("dataset.sequence=" + args.sequence);
+  if (!args.vocabulary.empty()) overrides.push_back("vocabulary.file=" + args.vocabulary);
+  overrides.insert(overrides.end(), args.sets.begin(), args.sets.end());
+  const RunConfig base = LoadRunConfig(args.config, overrides);
+  const auto grid = Grid(params);
+  // Every setting is checked before any work starts.
+  std::vector<RunConfig> configs;
+  for (const auto& values : grid) {
+    RunConfig c = base;
+    for (std::size_t p = 0; p < params.size(); ++p) SetConfigValue(&c, params[p].key, values[p], "--param");
+    CheckRunConfig(c, "--param " + params[0].key);
+    configs.push_back(c);
+  }
+  std::filesystem::create_directories(args.out);
+  const auto start = std::chrono::steady_clock::now();
+
+  const Dataset dataset = Dataset::Open(base.dataset);
+  for (const std::string& w : dataset.warnings()) std::cerr << "warning: " << w << "\n";
+  if (dataset.size() == 0) throw IoError(base.dataset.root + ": the dataset has no frames");
+  const std::string feature_key = FeatureCacheKey(dataset, base.features);
+  std::optional<std::vector<Features>> features;
+  if (!args.cache.empty()) features = LoadCachedFeatures(args.cache, feature_key, dataset.size());
+  if (!features) {
+    features.emplace();
+    FeaturePipeline pipeline(dataset, base.features, base.pipelined);
+    ProgressBar bar("features", dataset.size());
+    for (std::size_t i = 0; i < dataset.size(); ++i) {
+      features->push_back(pipeline.Next(i).features);
+      bar.Update(i + 1);
+    }
+    bar.Finish();
+    if (!args.cache.empty()) SaveCachedFeatures(args.cache, feature_key, *features);
+  }
+  const auto vocabulary = RunVocabulary(base, dataset, args.out, args.cache, feature_key, &*features);
+
+  const auto replay = MakeReplayCache();
+  std::vector<PrPoint> points;
+  std::vector<std::string> labels;
+  std::vector<std::vector<DetectionResult>> best_results;  // kept for the trajectory plot
+  std::optional<GroundTruth> gt;
+  std::string gt_source;
+  ProgressBar bar("sweep", configs.size() * dataset.size());
+  for (std::size_t s = 0; s < configs.size(); ++s) {
+    const RunConfig& c = configs[s];
+    LoopDetector detector(vocabulary, c.detector, c.features, dataset.intrinsics());
+    detector.UseReplayCache(replay);
+    std::vector<DetectionResult> results;
+    for (std::size_t i = 0; i < dataset.size(); ++i) {
+      results.push_back(detector.Process((*features)[i], dataset.frame(i).timestamp_s));
+      bar.Update(s * dataset.size() + i + 1);
+    }
+    gt = BuildGroundTruth(c, dataset, &gt_source);
+    if (!gt) throw IoError(base.dataset.root + ": sweep needs ground truth (poses or ground_truth.pairs_file)");
+    std::string setting, label;
+    for (std::size_t p = 0; p < params.size(); ++p) {
+      setting += (p ? " " : "") + params[p].key + "=" + grid[s][p];
+      label += (p ? "," : "") + grid[s][p];
+    }
+    points.push_back({setting, Evaluate(DetectedPairs(results), static_cast<int>(results.size()), *gt)});
+    labels.push_back(label);
+    const PrSummary so_far = SummarisePr(points);
+    const int best = so_far.best_recall_at_full_precision_index >= 0 ? so_far.best_recall_at_full_precision_index : so_far.best_f1_index;
+    if (best == static_cast<int>(s)) best_results = {std::move(results)};
+  }
+  bar.Finish();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const PrSummary summary = SummarisePr(points);
+
+  std::ostringstream csv;
+  for (const Param& p : params) csv << p.key << ',';
+  csv << "tp,fp,fn,precision,recall,f1\n";
+  for (std::size_t s = 0; s < points.size(); ++s) {
+    for (const std::string& v : grid[s]) csv << v << ',';
+    const DetectionMetrics& m = points[s].metrics;
+    char row[160];
+    std::snprintf(row, sizeof(row), "%d,%d,%d,%.6f,%.6f,%.6f\n", m.tp, m.fp, m.fn, m.precision, m.recall, m.f1);
+    csv << row;
+  }
+  internal::WriteFileAtomically(args.out + "/pr.csv", csv.str());
+  auto setting_of = [&](int index) { return index < 0 ? std::string("null") : Json(points[static_cast<std::size_t>(index)].setting); };
+  std::ostringstream json;
+  json << "{\n  \"settings\": " << points.size() << ",\n  \"best_recall_at_full_precision\": "
+       << FormatNumber(summary.best_recall_at_full_precision) << ",\n  \"best_recall_at_full_precision_setting\": "
+       << setting_of(summary.best_recall_at_full_precision_index) << ",\n  \"best_f1\": " << FormatNumber(summary.best_f1)
+       << ",\n  \"best_f1_setting\": " << setting_of(summary.best_f1_index) << ",\n  \"area_under_pr_curve\": "
+       << FormatNumber(summary.area_under_curve) << ",\n  \"ground_truth\": " << Json(gt_source) << ",\n  \"seconds\": "
+       << FormatNumber(seconds) << ",\n  \"verifications\": " << GetReplayCacheStats(*replay).verifications << ",\n  \"verifications_reused\": " << GetReplayCacheStats(*replay).reused
+       << "\n}\n";
+  internal::WriteFileAtomically(args.out + "/summary.json", json.str());
+  const std::string name = std::filesystem::path(base.dataset.root).filename().string();
+  WritePrPlot(args.out + "/pr.png", "precision / recall over " + params[0].key + " (" + name + ")", points, labels);
+  const int shown = summary.best_recall_at_full_precision_index >= 0 ? summary.best_recall_at_full_precision_index : summary.best_f1_index;
+  WriteTrajectoryPlot(args.out + "/trajectory.png", "loops at " + points[static_cast<std::size_t>(shown)].setting, dataset,
+                      best_results.front(), gt);
+  internal::WriteFileAtomically(args.out + "/config.yaml", ConfigToYaml(base));
+  WriteSweepReport(args.out, base, points, summary, shown, seconds);
+
+  std::cout << "loopdetect sweep: " << points.size() << " settings over " << dataset.size() << " frames of " << base.dataset.root
+            << " in " << FormatNumber(std::round(seconds * 10) / 10) << " s (" << GetReplayCacheStats(*replay).verifications << " verifications, "
+            << GetReplayCacheStats(*replay).reused << " reused)\n";
+  for (std::size_t s = 0; s < points.size(); ++s) {
+    const DetectionMetrics& m = points[s].metrics;
+    std::printf("  %-40s TP %4d FP %4d FN %4d  precision %.4f recall %.4f F1 %.4f\n", points[s].setting.c_str(), m.tp, m.fp, m.fn,
+                m.precision, m.recall, m.f1);
+  }
+  if (summary.best_recall_at_full_precision_index >= 0) {
+    std::cout << "  best recall at 100% precision: " << FormatNumber(summary.best_recall_at_full_precision) << " ("
+              << points[static_cast<std::size_t>(summary.best_recall_at_full_precision_index)].setting << ")\n";
+  } else {
+    std::cout << "  no setting reaches 100% precision\n";
+  }
+  std::cout << "  best F1: " << FormatNumber(summary.best_f1) << " (" << points[static_cast<std::size_t>(summary.best_f1_index)].setting
+            << "), area under the PR curve " << FormatNumber(summary.area_under_curve) << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddSweepCommand(CLI::App& app, Action* action) {
+  auto args = std::make_shared<SweepArgs>();
+  CLI::App* sweep = app.add_subcommand("sweep", "Precision/recall over a grid of detector settings, sharing all threshold-independent work");
+  sweep->add_option("--config", args->config, "YAML configuration")->required()->check(CLI::ExistingFile);
+  sweep->add_option("--dataset-root", args->dataset_root, "Overrides dataset.root");
+  sweep->add_option("--sequence", args->sequence, "Overrides dataset.sequence");
+  sweep->add_option("--vocab", args->vocabulary, "Overrides vocabulary.file");
+  sweep->add_option("--set", args->sets, "Overrides any key for every setting (repeatable)");
+  sweep->add_option("--param", args->params, "key=start:stop:step or key=v1,v2,... (repeatable: a grid)")->required();
+  sweep->add_option("--cache", args->cache, "Cache folder for features and in-sequence vocabularies");
+  sweep->add_option("--out", args->out, "Output folder")->required();
+  sweep->callback([action, args] { *action = [args] { return RunSweep(*args); }; });
+}
+
+}  // namespace loopdetect::cli
