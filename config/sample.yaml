@@ -2,7 +2,7 @@
 # trajectory, with its vocabulary. `loopdetect run --config config/sample.yaml --out out/sample`
 dataset:
   type: kitti
-  root: data/kitti_demo
+  root: ../data/kitti_demo   # relative paths in a config are relative to the config file
   sequence: "00"
 vocabulary:
   file: ""                   # train k=10, L=5 on every 3rd frame of the sequence

@@ -1,5 +1,6 @@
 #include "loopdetect/config.h"
 
+#include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -60,6 +61,16 @@ TEST(Config, DumpedYamlLoadsBackToTheSameValues) {
   const std::string path = Write(dir, ConfigToYaml(c));
   const RunConfig back = LoadRunConfig(path);
   for (const std::string& key : ConfigKeys()) EXPECT_EQ(GetConfigValue(back, key), GetConfigValue(c, key)) << key;
+}
+
+TEST(Config, RelativePathsInTheFileAreRelativeToItsFolderAndOverridesToTheWorkingDirectory) {
+  test::TempDir dir;
+  const std::string path = Write(dir, "dataset:\n  root: seq/kitti\nvocabulary:\n  file: ../voc.ldv\n");
+  const RunConfig c = LoadRunConfig(path, {"dataset.poses_file=rel/poses.txt"});
+  EXPECT_EQ(c.dataset.root, dir.path() + "/seq/kitti");
+  EXPECT_EQ(c.vocabulary.file, std::filesystem::path(dir.path()).parent_path().string() + "/voc.ldv");
+  EXPECT_EQ(c.dataset.poses_file, "rel/poses.txt");
+  EXPECT_EQ(LoadRunConfig(Write(dir, "dataset:\n  root: /abs/path\n")).dataset.root, "/abs/path");
 }
 
 TEST(Config, ShippedConfigsAreValid) {

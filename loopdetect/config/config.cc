@@ -2,7 +2,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <charconv>
+#include <filesystem>
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -425,13 +427,22 @@ RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>&
   std::map<std::string, int> lines;
   if (root.IsMap()) Flatten(root, "", &values, &problems, &lines);
   RunConfig config;
-  for (const auto& [key, value] : values) {
+  // Relative paths written in a config file are relative to the file's folder, so that a config
+  // works from any working directory; paths given with --set are relative to the working directory.
+  static const std::vector<std::string> kPathKeys = {"dataset.root", "dataset.poses_file", "dataset.times_file",
+                                                     "vocabulary.file", "ground_truth.pairs_file"};
+  const std::filesystem::path config_dir = std::filesystem::path(path).parent_path();
+  for (const auto& [key, text] : values) {
     const Binding* b = FindBinding(key);
     const std::string where = "line " + std::to_string(lines[key]) + ": " + key;
     if (!b) {
       problems.push_back(where + ": unknown key");
       continue;
     }
+    std::string value = text;
+    if (!value.empty() && std::filesystem::path(value).is_relative() &&
+        std::find(kPathKeys.begin(), kPathKeys.end(), key) != kPathKeys.end())
+      value = (config_dir / value).lexically_normal().string();
     try {
       b->set(config, value);
     } catch (const InvalidArgumentError& e) {
