@@ -109,7 +109,8 @@ class Vocabulary {
 
  private:
   friend class VocabularyAccess;  // file readers/writers in loopdetect/vocabulary/
-  void FinishConstruction();      // derives depth_, node_word_, checksum_ from the arrays
+  void WalkBatch(const Descriptor256* descriptors, std::size_t count, int levels_up, WordId* words,
+                 NodeId* nodes_at_level) const;
 
   int branching_ = 0;
   int levels_ = 0;

@@ -186,6 +186,53 @@ WordId Vocabulary::TransformOne(const Descriptor256& d, int levels_up, NodeId* n
   return node_word_[node];
 }
 
+// The walk of one descriptor is a chain of dependent cache misses (one block of children per
+// level); walking a group of descriptors level by level, with the next blocks prefetched,
+// overlaps those misses. Same result as TransformOne for each descriptor.
+void Vocabulary::WalkBatch(const Descriptor256* descriptors, std::size_t count, int levels_up, WordId* words,
+                           NodeId* nodes_at_level) const {
+  constexpr std::size_t kGroup = 8;
+  const int target_depth = std::max(1, levels_ - levels_up);
+  for (std::size_t base = 0; base < count; base += kGroup) {
+    const std::size_t n = std::min(kGroup, count - base);
+    NodeId node[kGroup] = {};
+    bool active[kGroup];
+    std::size_t remaining = n;
+    for (std::size_t g = 0; g < n; ++g) {
+      active[g] = child_count_[0] != 0;
+      if (!active[g]) --remaining;
+      nodes_at_level[base + g] = 0;
+    }
+    for (int depth = 1; remaining > 0; ++depth) {
+      for (std::size_t g = 0; g < n; ++g)
+        if (active[g]) __builtin_prefetch(descriptors_.data() + first_child_[node[g]]);
+      for (std::size_t g = 0; g < n; ++g) {
+        if (!active[g]) continue;
+        const Descriptor256& d = descriptors[base + g];
+        const NodeId first = first_child_[node[g]];
+        const Descriptor256* child = descriptors_.data() + first;
+        const int children = child_count_[node[g]];
+        int best = 0;
+        int best_distance = INT_MAX;
+        for (int c = 0; c < children; ++c) {
+          const int distance = HammingDistance(child[c], d);
+          if (distance < best_distance) {
+            best_distance = distance;
+            best = c;
+          }
+        }
+        node[g] = first + static_cast<NodeId>(best);
+        if (depth <= target_depth) nodes_at_level[base + g] = node[g];
+        if (child_count_[node[g]] == 0) {
+          active[g] = false;
+          --remaining;
+        }
+      }
+    }
+    for (std::size_t g = 0; g < n; ++g) words[base + g] = node_word_[node[g]];
+  }
+}
+
 BowVector Vocabulary::Transform(const std::vector<Descriptor256>& descriptors) const {
   BowVector bow;
   Transform(descriptors, 0, &bow, nullptr);
@@ -200,9 +247,12 @@ void Vocabulary::Transform(const std::vector<Descriptor256>& descriptors, int le
   words.reserve(descriptors.size());
   std::vector<std::pair<NodeId, std::uint32_t>> node_features;
   if (direct_index) node_features.reserve(descriptors.size());
+  std::vector<WordId> all_words(descriptors.size());
+  std::vector<NodeId> all_nodes(descriptors.size());
+  WalkBatch(descriptors.data(), descriptors.size(), levels_up, all_words.data(), all_nodes.data());
   for (std::size_t i = 0; i < descriptors.size(); ++i) {
-    NodeId node = 0;
-    const WordId word = TransformOne(descriptors[i], levels_up, direct_index ? &node : nullptr);
+    const NodeId node = all_nodes[i];
+    const WordId word = all_words[i];
     const double weight = word_weight_[word];
     if (weight <= 0.0) continue;  // DBoW2: a word in every training image carries no information
     words.push_back({word, weight});
