@@ -2,6 +2,7 @@
 // bags of words and database queries do not depend on the decision thresholds: they are computed
 // once (features and vocabulary also cached on disk with --cache) and shared, as are geometric
 // verifications per (query, candidate) pair, so a 12-value sweep costs little more than one run.
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +13,7 @@
 
 #include "loopdetect/config.h"
 #include "loopdetect/core/file_util.h"
+#include "loopdetect/core/parallel.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/metrics.h"
@@ -37,6 +39,7 @@ struct SweepArgs {
   std::vector<std::string> params;
   std::string cache;
   std::string out;
+  int threads = 0;
 };
 
 struct Param {
@@ -141,35 +144,42 @@ int RunSweep(const SweepArgs& args) {
   const auto vocabulary = RunVocabulary(base, dataset, args.out, args.cache, feature_key, &*features);
 
   const auto replay = MakeReplayCache();
-  std::vector<PrPoint> points;
-  std::vector<std::string> labels;
-  std::vector<std::vector<DetectionResult>> best_results;  // kept for the trajectory plot
+  // Settings run on all cores, sharing the replay cache; each setting's result depends only on
+  // its own configuration, so the thread count changes the time, never the output.
   std::optional<GroundTruth> gt;
   std::string gt_source;
+  for (const RunConfig& c : configs) {
+    std::string source;
+    auto g = BuildGroundTruth(c, dataset, &source);
+    if (!g) throw IoError(base.dataset.root + ": sweep needs ground truth (poses or ground_truth.pairs_file)");
+  }
+  std::vector<std::vector<DetectionResult>> results(configs.size());
   ProgressBar bar("sweep", configs.size() * dataset.size());
-  for (std::size_t s = 0; s < configs.size(); ++s) {
-    const RunConfig& c = configs[s];
-    LoopDetector detector(vocabulary, c.detector, c.features, dataset.intrinsics());
-    detector.UseReplayCache(replay);
-    std::vector<DetectionResult> results;
-    for (std::size_t i = 0; i < dataset.size(); ++i) {
-      results.push_back(detector.Process((*features)[i], dataset.frame(i).timestamp_s));
-      bar.Update(s * dataset.size() + i + 1);
+  std::atomic<std::size_t> frames_done{0};
+  internal::ParallelForChunks(configs.size(), internal::ResolveThreads(args.threads), 1, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t s = begin; s < end; ++s) {
+      const RunConfig& c = configs[s];
+      LoopDetector detector(vocabulary, c.detector, c.features, dataset.intrinsics());
+      detector.UseReplayCache(replay);
+      for (std::size_t i = 0; i < dataset.size(); ++i) {
+        results[s].push_back(detector.Process((*features)[i], dataset.frame(i).timestamp_s));
+        bar.Update(++frames_done);
+      }
     }
-    gt = BuildGroundTruth(c, dataset, &gt_source);
-    if (!gt) throw IoError(base.dataset.root + ": sweep needs ground truth (poses or ground_truth.pairs_file)");
+  });
+  bar.Finish();
+  std::vector<PrPoint> points;
+  std::vector<std::string> labels;
+  for (std::size_t s = 0; s < configs.size(); ++s) {
+    gt = BuildGroundTruth(configs[s], dataset, &gt_source);
     std::string setting, label;
     for (std::size_t p = 0; p < params.size(); ++p) {
       setting += (p ? " " : "") + params[p].key + "=" + grid[s][p];
       label += (p ? "," : "") + grid[s][p];
     }
-    points.push_back({setting, Evaluate(DetectedPairs(results), static_cast<int>(results.size()), *gt)});
+    points.push_back({setting, Evaluate(DetectedPairs(results[s]), static_cast<int>(results[s].size()), *gt)});
     labels.push_back(label);
-    const PrSummary so_far = SummarisePr(points);
-    const int best = so_far.best_recall_at_full_precision_index >= 0 ? so_far.best_recall_at_full_precision_index : so_far.best_f1_index;
-    if (best == static_cast<int>(s)) best_results = {std::move(results)};
   }
-  bar.Finish();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const PrSummary summary = SummarisePr(points);
 
@@ -197,8 +207,9 @@ int RunSweep(const SweepArgs& args) {
   const std::string name = std::filesystem::path(base.dataset.root).filename().string();
   WritePrPlot(args.out + "/pr.png", "precision / recall over " + params[0].key + " (" + name + ")", points, labels);
   const int shown = summary.best_recall_at_full_precision_index >= 0 ? summary.best_recall_at_full_precision_index : summary.best_f1_index;
+  gt = BuildGroundTruth(configs[static_cast<std::size_t>(shown)], dataset, &gt_source);
   WriteTrajectoryPlot(args.out + "/trajectory.png", "loops at " + points[static_cast<std::size_t>(shown)].setting, dataset,
-                      best_results.front(), gt);
+                      results[static_cast<std::size_t>(shown)], gt);
   internal::WriteFileAtomically(args.out + "/config.yaml", ConfigToYaml(base));
   WriteSweepReport(args.out, base, points, summary, shown, seconds);
 
@@ -234,6 +245,7 @@ void AddSweepCommand(CLI::App& app, Action* action) {
   sweep->add_option("--param", args->params, "key=start:stop:step or key=v1,v2,... (repeatable: a grid)")->required();
   sweep->add_option("--cache", args->cache, "Cache folder for features and in-sequence vocabularies");
   sweep->add_option("--out", args->out, "Output folder")->required();
+  sweep->add_option("--threads", args->threads, "Settings run in parallel (0 = all cores)")->capture_default_str();
   sweep->callback([action, args] { *action = [args] { return RunSweep(*args); }; });
 }
 

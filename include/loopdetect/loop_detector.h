@@ -145,7 +145,7 @@ struct ReplayCacheStats {
   std::size_t verifications = 0;  // geometric verifications computed
   std::size_t reused = 0;         // verifications answered from the cache
 };
-ReplayCacheStats GetReplayCacheStats(const ReplayCache& cache);
+ReplayCacheStats GetReplayCacheStats(ReplayCache& cache);
 
 class LoopDetector {
  public:
@@ -176,7 +176,8 @@ class LoopDetector {
 
   // Shares bags of words, query results and verifications with other detectors that process
   // the same frames in the same order (only the decision settings differ). Decisions are exactly
-  // those taken without the cache; it only saves time. Not thread-safe across detectors.
+  // those taken without the cache; it only saves time. Detectors on different threads may share
+  // one cache.
   void UseReplayCache(std::shared_ptr<ReplayCache> cache);
 
   const LoopDetectorOptions& options() const;

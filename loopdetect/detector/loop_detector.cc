@@ -261,23 +261,30 @@ GeometricVerificationResult LoopDetector::Impl::VerifyAgainst(const Features& fe
   if (!replay) return verifier.Verify(features, fv, frame_features[candidate], database.direct_index(candidate), k);
   const auto query = static_cast<FrameId>(database.size());  // the frame being processed
   const auto key = std::make_tuple(verification_key, options.direct_index_levels_up, query, candidate, k.has_value());
-  auto it = replay->verifications.find(key);
-  if (it != replay->verifications.end()) {
-    ++replay->hits;
-    return it->second;
+  {
+    std::lock_guard<std::mutex> lock(replay->mutex);
+    auto it = replay->verifications.find(key);
+    if (it != replay->verifications.end()) {
+      ++replay->hits;
+      return it->second;
+    }
   }
-  ++replay->misses;
   GeometricVerificationResult v = verifier.Verify(features, fv, frame_features[candidate], database.direct_index(candidate), k);
-  replay->verifications.emplace(key, v);
+  std::lock_guard<std::mutex> lock(replay->mutex);
+  if (replay->verifications.emplace(key, v).second) ++replay->misses;
   return v;
 }
 
 std::vector<QueryResult> LoopDetector::Impl::CachedQuery(const BowVector& bow, std::int64_t last) const {
   if (!replay) return database.Query(bow, options.max_db_results, last);
   const auto key = std::make_tuple(static_cast<FrameId>(database.size()), options.max_db_results, last);
-  auto it = replay->queries.find(key);
-  if (it != replay->queries.end()) return it->second;
+  {
+    std::lock_guard<std::mutex> lock(replay->mutex);
+    auto it = replay->queries.find(key);
+    if (it != replay->queries.end()) return it->second;
+  }
   auto results = database.Query(bow, options.max_db_results, last);
+  std::lock_guard<std::mutex> lock(replay->mutex);
   replay->queries.emplace(key, results);
   return results;
 }
@@ -287,15 +294,20 @@ void LoopDetector::Impl::CachedTransform(const Features& features, BowVector* bo
   if (!replay) return database.vocabulary().Transform(features.descriptors, level, bow, fv);
   const std::size_t frame = database.size();
   const std::uint64_t hash = DescriptorHash(features);
-  auto& cached = replay->transforms[level];
-  if (frame < cached.size()) {
-    if (cached[frame].descriptor_hash != hash)
-      throw InvalidArgumentError("replay cache: frame " + std::to_string(frame) + " differs from the frame cached before");
-    *bow = cached[frame].bow;
-    *fv = cached[frame].direct_index;
-    return;
+  {
+    std::lock_guard<std::mutex> lock(replay->mutex);
+    auto& cached = replay->transforms[level];
+    if (frame < cached.size()) {
+      if (cached[frame].descriptor_hash != hash)
+        throw InvalidArgumentError("replay cache: frame " + std::to_string(frame) + " differs from the frame cached before");
+      *bow = cached[frame].bow;
+      *fv = cached[frame].direct_index;
+      return;
+    }
   }
   database.vocabulary().Transform(features.descriptors, level, bow, fv);
+  std::lock_guard<std::mutex> lock(replay->mutex);
+  auto& cached = replay->transforms[level];
   if (frame == cached.size()) cached.push_back({hash, *bow, *fv});
 }
 
@@ -313,7 +325,10 @@ std::uint64_t DescriptorHash(const Features& features) {
 }
 
 std::shared_ptr<ReplayCache> MakeReplayCache() { return std::make_shared<ReplayCache>(); }
-ReplayCacheStats GetReplayCacheStats(const ReplayCache& cache) { return {cache.misses, cache.hits}; }
+ReplayCacheStats GetReplayCacheStats(ReplayCache& cache) {
+  std::lock_guard<std::mutex> lock(cache.mutex);
+  return {cache.misses, cache.hits};
+}
 
 void LoopDetector::UseReplayCache(std::shared_ptr<ReplayCache> cache) {
   impl_->replay = std::move(cache);

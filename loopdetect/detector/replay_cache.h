@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <map>
+#include <mutex>
 #include <string>
 #include <tuple>
 #include <unordered_map>
@@ -20,8 +21,12 @@
 
 namespace loopdetect {
 
+// Safe to share between detectors running on different threads: every access holds `mutex`;
+// values are computed outside it (two threads may compute the same entry; both get the same
+// value, since every cached computation is deterministic).
 class ReplayCache {
  public:
+  std::mutex mutex;
   struct Transform {
     std::uint64_t descriptor_hash = 0;
     BowVector bow;
