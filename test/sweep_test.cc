@@ -8,23 +8,15 @@
 
 #include <gtest/gtest.h>
 
+#include "test/cli_util.h"
 #include "test/test_util.h"
 
 namespace loopdetect {
 namespace {
 
-int RunTool(const std::string& arguments) {
-  const std::string command = std::string("LOOPDETECT_NO_PROGRESS=1 ") + LOOPDETECT_CLI_PATH + " " + arguments + " > /dev/null 2>&1";
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+int RunTool(const std::string& arguments) { return test::RunCli(arguments).exit_code; }
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::Slurp;
 
 int JsonInt(const std::string& json, const std::string& key) {
   const auto at = json.find("\"" + key + "\": ");
