@@ -22,10 +22,11 @@ detector:
   k: 3
   dislocal_s: 2.0
   direct_index_levels_up: 2
-  # Improvements over DLoopDetector (verify_candidates: 1, pose_walk_steps: 0, min_inliers: 12
-  # reproduce it). Measured on the KITTI 05/06/07 renders, see the git log.
+  # Improvements over DLoopDetector (verify_candidates: 1, pose_walk_steps: 0, confirm_window: 0,
+  # min_inliers: 12 reproduce it). Measured on the KITTI 05/06/07 renders, see the git log.
   verify_candidates: 50      # verify the island's 50 best frames, keep the most inliers
   pose_walk_steps: 30        # walk along the old path to where it passes the query (needs calib)
+  confirm_window: 10         # report frame i's loop only when frame i+1 verifies a match within 10 frames
 verification:
   method: direct_index
   ratio: 0.6

@@ -14,6 +14,7 @@ TEST(LoopDetectorOptions, PoseWalkIsOffByDefaultLikeDLoopDetector) {
   EXPECT_EQ(o.verify_candidates, 1);
   EXPECT_DOUBLE_EQ(o.pose_walk_min_inlier_fraction, 0.0);
   EXPECT_DOUBLE_EQ(o.pose_walk_max_flow_px, 0.0);
+  EXPECT_EQ(o.confirm_window, 0);
   EXPECT_NO_THROW(o.Check());
 }
 
@@ -46,6 +47,15 @@ TEST(LoopDetectorOptions, EveryPoseWalkOptionHasAConfigKey) {
   EXPECT_DOUBLE_EQ(c.detector.pose_walk_max_flow_px, 80.0);
   EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_steps"), "30");
   EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_reject"), "false");
+}
+
+TEST(LoopDetectorOptions, ConfirmWindowHasAConfigKeyAndMustNotBeNegative) {
+  const RunConfig c = MakeRunConfig({"dataset.root=/data/kitti", "detector.confirm_window=10"});
+  EXPECT_EQ(c.detector.confirm_window, 10);
+  EXPECT_EQ(GetConfigValue(c, "detector.confirm_window"), "10");
+  LoopDetectorOptions o;
+  o.confirm_window = -1;
+  EXPECT_THROW(o.Check(), InvalidArgumentError);
 }
 
 }  // namespace

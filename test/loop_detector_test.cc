@@ -1,6 +1,7 @@
 #include "loopdetect/loop_detector.h"
 
 #include <atomic>
+#include <cstdlib>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -132,6 +133,60 @@ TEST(LoopDetector, LoadingACheckpointAndContinuingGivesTheUninterruptedResults) 
   results.insert(results.end(), rest.begin(), rest.end());
   ExpectSameDecisions(results, expected);
   for (std::size_t i = 0; i < n; ++i) EXPECT_EQ(resumed.result(static_cast<FrameId>(i)).status, expected[i].status);
+}
+
+// detector.confirm_window: a verified loop is reported only when the next frame verifies a match
+// within the window of it; the decisions are exactly those of the undelayed run, filtered.
+TEST(LoopDetector, ConfirmWindowKeepsOnlyLoopsConfirmedByTheNextFrame) {
+  const std::size_t n = Demo().dataset.size();
+  LoopDetector plain(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  const auto raw = RunDetector(&plain, 0, n);
+  LoopDetectorOptions o = DemoOptions();
+  o.confirm_window = 3;
+  LoopDetector delayed(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  const auto returned = RunDetector(&delayed, 0, n);
+  int confirmed = 0, unconfirmed = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool verified = raw[i].status == DetectionStatus::kLoop;
+    // What Process() returned: never a loop, pending where the plain run verified one.
+    EXPECT_NE(returned[i].status, DetectionStatus::kLoop) << i;
+    EXPECT_EQ(returned[i].status == DetectionStatus::kPendingConfirmation, verified) << i;
+    EXPECT_EQ(returned[i].match, raw[i].match) << i;
+    const DetectionStatus now = delayed.result(static_cast<FrameId>(i)).status;
+    if (!verified) {
+      EXPECT_EQ(now, raw[i].status) << i;
+      continue;
+    }
+    if (i + 1 == n) {
+      EXPECT_EQ(now, DetectionStatus::kPendingConfirmation);
+      continue;
+    }
+    const bool next_near = raw[i + 1].status == DetectionStatus::kLoop && std::abs(raw[i + 1].match - raw[i].match) <= 3;
+    EXPECT_EQ(now, next_near ? DetectionStatus::kLoop : DetectionStatus::kUnconfirmed) << i;
+    EXPECT_EQ(returned[i + 1].confirmed_frame, next_near ? static_cast<std::int64_t>(i) : -1) << i;
+    (next_near ? confirmed : unconfirmed)++;
+  }
+  EXPECT_GT(confirmed, 10);
+  EXPECT_GT(unconfirmed, 0);
+  EXPECT_EQ(delayed.loops().size(), static_cast<std::size_t>(confirmed));
+  EXPECT_EQ(delayed.stats().loops, static_cast<std::size_t>(confirmed));
+
+  // A checkpoint taken while a loop is pending resumes to the same decisions.
+  std::size_t cut = 0;
+  for (std::size_t i = n / 2; i + 1 < n && cut == 0; ++i)
+    if (returned[i].status == DetectionStatus::kPendingConfirmation) cut = i + 1;
+  ASSERT_GT(cut, 0u);
+  test::TempDir dir;
+  LoopDetector first(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  RunDetector(&first, 0, cut);
+  first.Save(dir.file("state.ldck"));
+  LoopDetector resumed = LoopDetector::Load(dir.file("state.ldck"), Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  RunDetector(&resumed, cut, n);
+  for (std::size_t i = 0; i < n; ++i) {
+    EXPECT_EQ(resumed.result(static_cast<FrameId>(i)).status, delayed.result(static_cast<FrameId>(i)).status) << i;
+    EXPECT_EQ(resumed.result(static_cast<FrameId>(i)).confirmed_frame, returned[i].confirmed_frame) << i;
+  }
+  EXPECT_EQ(resumed.stats().loops, delayed.stats().loops);
 }
 
 TEST(LoopDetector, CheckpointOfAnotherVocabularyIsRefused) {

@@ -34,6 +34,10 @@ enum class DetectionStatus {
   kNoIsland,                // no island long enough
   kNoTemporalConsistency,   // fewer than k consistent previous queries
   kFailedGeometry,          // verification rejected every candidate
+  // With confirm_window > 0 only: verified, but not reported until the next frame confirms it
+  // (match is set); the next Process() turns it into kLoop or kUnconfirmed.
+  kPendingConfirmation,
+  kUnconfirmed,             // verified, but the next frame did not verify a match near it
 };
 const char* ToString(DetectionStatus status);  // "loop", "close_matches_only", ...
 
@@ -98,6 +102,15 @@ struct LoopDetectorOptions {
   // parallax left by the translation between the views, pixels) exceeds this: at the crossing
   // the translation is sideways, so large parallax means the old path passes metres away.
   double pose_walk_max_flow_px = 0.0;
+  // Improvement (0 = off, DLoopDetector has nothing like it). Geometric temporal consistency,
+  // delayed by one frame: a verified loop of frame i is only reported once frame i+1 is verified
+  // too (after its pose walk) with a match within `confirm_window` frames of frame i's. Where the
+  // car leaves the old path, or at a crossing seen from metres away, the verification succeeds
+  // on isolated frames only, with matches that jump around. Frame i's result is
+  // kPendingConfirmation until frame i+1 has been processed, then kLoop (counted, in loops()) or
+  // kUnconfirmed; Process(i+1) reports it in DetectionResult::confirmed_frame. The last frame of
+  // a sequence stays pending.
+  int confirm_window = 0;
 
   void Check() const;  // InvalidArgumentError listing every bad field
 };
@@ -126,6 +139,7 @@ struct DetectionResult {
   int consistent_entries = 0;
   int num_features = 0;
   int candidates_verified = 0;
+  std::int64_t confirmed_frame = -1;  // confirm_window: the previous frame, if this one confirmed it
   double inlier_flow_px = -1.0;  // median image motion of the inliers, pixels (-1: not verified)
   GeometricVerificationResult verification;  // of the candidate; default when not verified
   StageTimes times;

@@ -13,7 +13,7 @@ namespace loopdetect {
 namespace {
 
 const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
-constexpr std::uint32_t kCheckpointVersion = 1;
+constexpr std::uint32_t kCheckpointVersion = 2;  // 2: DetectionResult::confirmed_frame
 
 static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
 static_assert(std::is_trivially_copyable<FeatureMatch>::value, "matches are written raw");
@@ -37,6 +37,7 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
   out->Put<std::int32_t>(r.num_features);
   out->Put<std::int32_t>(r.candidates_verified);
   out->Put(r.inlier_flow_px);
+  out->Put<std::int64_t>(r.confirmed_frame);
   const GeometricVerificationResult& v = r.verification;
   out->Put<std::uint8_t>(v.verified);
   out->Put<std::int32_t>(static_cast<std::int32_t>(v.status));
@@ -58,7 +59,7 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
 DetectionResult GetResult(internal::BinaryReader* in) {
   DetectionResult r;
   const auto status = in->Get<std::int32_t>();
-  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kFailedGeometry)) in->Fail("invalid detection status");
+  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kUnconfirmed)) in->Fail("invalid detection status");
   r.status = static_cast<DetectionStatus>(status);
   r.query = in->Get<FrameId>();
   r.timestamp_s = in->Get<double>();
@@ -74,6 +75,7 @@ DetectionResult GetResult(internal::BinaryReader* in) {
   r.num_features = in->Get<std::int32_t>();
   r.candidates_verified = in->Get<std::int32_t>();
   r.inlier_flow_px = in->Get<double>();
+  r.confirmed_frame = in->Get<std::int64_t>();
   GeometricVerificationResult& v = r.verification;
   v.verified = in->Get<std::uint8_t>() != 0;
   const auto vstatus = in->Get<std::int32_t>();

@@ -4,6 +4,7 @@
 #include <functional>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <mutex>
 #include <stdexcept>
 
@@ -55,6 +56,8 @@ const char* ToString(DetectionStatus status) {
     case DetectionStatus::kNoIsland: return "no_island";
     case DetectionStatus::kNoTemporalConsistency: return "no_temporal_consistency";
     case DetectionStatus::kFailedGeometry: return "failed_geometry";
+    case DetectionStatus::kPendingConfirmation: return "pending_confirmation";
+    case DetectionStatus::kUnconfirmed: return "unconfirmed";
   }
   return "unknown";
 }
@@ -91,6 +94,7 @@ void LoopDetectorOptions::Check() const {
   require(pose_walk_min_inlier_fraction >= 0.0 && pose_walk_min_inlier_fraction <= 1.0,
           "pose_walk_min_inlier_fraction must be in [0, 1]");
   require(pose_walk_max_flow_px >= 0.0, "pose_walk_max_flow_px must be >= 0");
+  require(confirm_window >= 0, "confirm_window must be >= 0");
   if (!errors.empty()) throw InvalidArgumentError("invalid detector options:" + errors);
   verification.Check();
 }
@@ -290,6 +294,16 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
   d.database.vocabulary().Transform(features.descriptors, d.options.direct_index_levels_up, &bow, &fv);
   r.times.transform_ms = MillisecondsSince(start);
   d.Detect(bow, fv, features, &r);
+  if (d.options.confirm_window > 0 && r.status == DetectionStatus::kLoop) r.status = DetectionStatus::kPendingConfirmation;
+  // The previous frame's pending loop is confirmed by this frame's verified match near it.
+  std::optional<DetectionStatus> previous_status;
+  if (!d.results.empty() && d.results.back().status == DetectionStatus::kPendingConfirmation) {
+    const DetectionResult& previous = d.results.back();
+    const bool confirmed = r.status == DetectionStatus::kPendingConfirmation &&
+                           std::abs(r.match - previous.match) <= d.options.confirm_window;
+    previous_status = confirmed ? DetectionStatus::kLoop : DetectionStatus::kUnconfirmed;
+    if (confirmed) r.confirmed_frame = static_cast<std::int64_t>(previous.query);
+  }
   d.database.Add(bow, fv);
   d.timestamps.push_back(timestamp_s);
   d.frame_features.push_back(std::move(features));
@@ -297,6 +311,10 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
   r.times.total_ms = features_ms + MillisecondsSince(start);
   {
     std::unique_lock<std::shared_mutex> lock(d.results_mutex);
+    if (previous_status) {
+      d.results.back().status = *previous_status;
+      d.num_loops += *previous_status == DetectionStatus::kLoop;
+    }
     d.results.push_back(r);
     d.num_loops += r.status == DetectionStatus::kLoop;
     d.num_postings = d.database.num_postings();
