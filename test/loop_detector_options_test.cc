@@ -15,6 +15,7 @@ TEST(LoopDetectorOptions, PoseWalkIsOffByDefaultLikeDLoopDetector) {
   EXPECT_DOUBLE_EQ(o.pose_walk_min_inlier_fraction, 0.0);
   EXPECT_DOUBLE_EQ(o.pose_walk_max_flow_px, 0.0);
   EXPECT_EQ(o.confirm_window, 0);
+  EXPECT_DOUBLE_EQ(o.max_neighbour_inlier_ratio, 0.0);
   EXPECT_NO_THROW(o.Check());
 }
 
@@ -49,12 +50,17 @@ TEST(LoopDetectorOptions, EveryPoseWalkOptionHasAConfigKey) {
   EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_reject"), "false");
 }
 
-TEST(LoopDetectorOptions, ConfirmWindowHasAConfigKeyAndMustNotBeNegative) {
-  const RunConfig c = MakeRunConfig({"dataset.root=/data/kitti", "detector.confirm_window=10"});
+TEST(LoopDetectorOptions, ConfirmWindowAndNeighbourRatioHaveConfigKeysAndMustNotBeNegative) {
+  const RunConfig c = MakeRunConfig({"dataset.root=/data/kitti", "detector.confirm_window=10",
+                                     "detector.max_neighbour_inlier_ratio=0.6"});
   EXPECT_EQ(c.detector.confirm_window, 10);
+  EXPECT_DOUBLE_EQ(c.detector.max_neighbour_inlier_ratio, 0.6);
   EXPECT_EQ(GetConfigValue(c, "detector.confirm_window"), "10");
   LoopDetectorOptions o;
   o.confirm_window = -1;
+  EXPECT_THROW(o.Check(), InvalidArgumentError);
+  o.confirm_window = 0;
+  o.max_neighbour_inlier_ratio = -0.1;
   EXPECT_THROW(o.Check(), InvalidArgumentError);
 }
 

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "loopdetect/config.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/ground_truth.h"
@@ -69,8 +70,11 @@ void ExpectSameDecisions(const std::vector<DetectionResult>& a, const std::vecto
   }
 }
 
+// With the shipped demo configuration (config/sample.yaml: its detector and verification
+// settings are chosen for frames ~10 m apart, see the comments there).
 TEST(LoopDetector, FindsTheDemoLoopsWithoutFalsePositives) {
-  LoopDetector detector(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  const RunConfig config = LoadRunConfig(std::string(LOOPDETECT_SOURCE_DIR) + "/config/sample.yaml");
+  LoopDetector detector(Demo().vocabulary, config.detector, {}, Demo().dataset.intrinsics());
   const auto results = RunDetector(&detector, 0, Demo().dataset.size());
   std::vector<std::pair<int, int>> detections;
   for (const DetectionResult& r : results)
@@ -187,6 +191,38 @@ TEST(LoopDetector, ConfirmWindowKeepsOnlyLoopsConfirmedByTheNextFrame) {
     EXPECT_EQ(resumed.result(static_cast<FrameId>(i)).confirmed_frame, returned[i].confirmed_frame) << i;
   }
   EXPECT_EQ(resumed.stats().loops, delayed.stats().loops);
+}
+
+// detector.max_neighbour_inlier_ratio: the old frames next to the match are verified and the loop
+// is rejected exactly when one of them keeps more than the given fraction of the match's inliers.
+TEST(LoopDetector, NeighbourInlierRatioRejectsExactlyTheLoopsAboveIt) {
+  const std::size_t n = Demo().dataset.size();
+  LoopDetector off(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  const auto plain = RunDetector(&off, 0, n);
+  LoopDetectorOptions o = DemoOptions();
+  o.max_neighbour_inlier_ratio = 1e9;  // measures, never rejects
+  LoopDetector measuring(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  const auto measured = RunDetector(&measuring, 0, n);
+  o.max_neighbour_inlier_ratio = 0.6;
+  LoopDetector rejecting(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  const auto filtered = RunDetector(&rejecting, 0, n);
+  int rejected = 0, kept = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    EXPECT_EQ(plain[i].neighbour_inlier_ratio, -1.0) << i;
+    EXPECT_EQ(measured[i].status, plain[i].status) << i;
+    EXPECT_EQ(measured[i].match, plain[i].match) << i;
+    if (plain[i].status != DetectionStatus::kLoop) {
+      EXPECT_NE(filtered[i].status, DetectionStatus::kLoop) << i;
+      continue;
+    }
+    EXPECT_GE(measured[i].neighbour_inlier_ratio, 0.0) << i;
+    const bool keep = measured[i].neighbour_inlier_ratio <= 0.6;
+    EXPECT_EQ(filtered[i].status, keep ? DetectionStatus::kLoop : DetectionStatus::kFailedGeometry) << i;
+    EXPECT_EQ(filtered[i].neighbour_inlier_ratio, measured[i].neighbour_inlier_ratio) << i;
+    (keep ? kept : rejected)++;
+  }
+  EXPECT_GT(kept, 10);
+  EXPECT_GT(rejected, 0);
 }
 
 TEST(LoopDetector, CheckpointOfAnotherVocabularyIsRefused) {

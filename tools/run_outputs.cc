@@ -30,7 +30,7 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
   std::ostringstream csv;
   csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
          "consistent_entries,matches,features,flow_px,total_ms,has_pose,match_center_x,match_center_y,match_center_z,"
-         "rotation_deg\n";
+         "rotation_deg,neighbour_inlier_ratio\n";
   for (const DetectionResult& r : results) {
     csv << dataset.frame(r.query).index << ',' << Format("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
         << DatasetIndex(dataset, r.match) << ',' << Format("%.6g", r.score) << ',' << Format("%.6g", r.nss) << ','
@@ -43,7 +43,8 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
     const Eigen::Vector3d c = v.has_pose ? Eigen::Vector3d(-(v.rotation.transpose() * v.translation)) : Eigen::Vector3d::Zero();
     const double cos_angle = std::clamp((v.rotation.trace() - 1.0) / 2.0, -1.0, 1.0);
     csv << (v.has_pose ? 1 : 0) << ',' << Format("%.4f", c.x()) << ',' << Format("%.4f", c.y()) << ','
-        << Format("%.4f", c.z()) << ',' << Format("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << '\n';
+        << Format("%.4f", c.z()) << ',' << Format("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << ','
+        << Format("%.3f", r.neighbour_inlier_ratio) << '\n';
   }
   return csv.str();
 }

@@ -111,6 +111,13 @@ struct LoopDetectorOptions {
   // kUnconfirmed; Process(i+1) reports it in DetectionResult::confirmed_frame. The last frame of
   // a sequence stays pending.
   int confirm_window = 0;
+  // Improvement (0 = off) for sequences whose frames are metres apart (the demo: ~10 m). The
+  // old frames next to the match (match-1, match+1, when eligible) are verified too; the loop is
+  // rejected when one of them keeps more than this fraction of the match's inliers. A query near
+  // an old frame sees it much better than that frame's neighbours; a query halfway between two
+  // old frames (5 m from each) sees both about as well. Useless at ~1 m spacing (KITTI at
+  // 10 Hz), where neighbours always look alike.
+  double max_neighbour_inlier_ratio = 0.0;
 
   void Check() const;  // InvalidArgumentError listing every bad field
 };
@@ -140,7 +147,8 @@ struct DetectionResult {
   int num_features = 0;
   int candidates_verified = 0;
   std::int64_t confirmed_frame = -1;  // confirm_window: the previous frame, if this one confirmed it
-  double inlier_flow_px = -1.0;  // median image motion of the inliers, pixels (-1: not verified)
+  double inlier_flow_px = -1.0;
+  double neighbour_inlier_ratio = -1.0;  // max_neighbour_inlier_ratio: the measured ratio (-1: not measured)  // median image motion of the inliers, pixels (-1: not verified)
   GeometricVerificationResult verification;  // of the candidate; default when not verified
   StageTimes times;
 };

@@ -207,6 +207,7 @@ std::vector<Binding> MakeBindings() {
   b.push_back(BindNumber("detector.pose_walk_min_inlier_fraction", &RunConfig::detector, &L::pose_walk_min_inlier_fraction));
   b.push_back(BindNumber("detector.pose_walk_max_flow_px", &RunConfig::detector, &L::pose_walk_max_flow_px));
   b.push_back(BindInt("detector.confirm_window", &RunConfig::detector, &L::confirm_window));
+  b.push_back(BindNumber("detector.max_neighbour_inlier_ratio", &RunConfig::detector, &L::max_neighbour_inlier_ratio));
   // verification
   auto& bv = b;
   auto vint = [&](const std::string& name, int GeometricVerificationOptions::*field) {

@@ -13,7 +13,7 @@ namespace loopdetect {
 namespace {
 
 const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
-constexpr std::uint32_t kCheckpointVersion = 2;  // 2: DetectionResult::confirmed_frame
+constexpr std::uint32_t kCheckpointVersion = 2;  // 2: DetectionResult::confirmed_frame, neighbour_inlier_ratio
 
 static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
 static_assert(std::is_trivially_copyable<FeatureMatch>::value, "matches are written raw");
@@ -38,6 +38,7 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
   out->Put<std::int32_t>(r.candidates_verified);
   out->Put(r.inlier_flow_px);
   out->Put<std::int64_t>(r.confirmed_frame);
+  out->Put(r.neighbour_inlier_ratio);
   const GeometricVerificationResult& v = r.verification;
   out->Put<std::uint8_t>(v.verified);
   out->Put<std::int32_t>(static_cast<std::int32_t>(v.status));
@@ -76,6 +77,7 @@ DetectionResult GetResult(internal::BinaryReader* in) {
   r.candidates_verified = in->Get<std::int32_t>();
   r.inlier_flow_px = in->Get<double>();
   r.confirmed_frame = in->Get<std::int64_t>();
+  r.neighbour_inlier_ratio = in->Get<double>();
   GeometricVerificationResult& v = r.verification;
   v.verified = in->Get<std::uint8_t>() != 0;
   const auto vstatus = in->Get<std::int32_t>();

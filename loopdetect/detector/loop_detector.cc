@@ -95,6 +95,7 @@ void LoopDetectorOptions::Check() const {
           "pose_walk_min_inlier_fraction must be in [0, 1]");
   require(pose_walk_max_flow_px >= 0.0, "pose_walk_max_flow_px must be >= 0");
   require(confirm_window >= 0, "confirm_window must be >= 0");
+  require(max_neighbour_inlier_ratio >= 0.0, "max_neighbour_inlier_ratio must be >= 0");
   if (!errors.empty()) throw InvalidArgumentError("invalid detector options:" + errors);
   verification.Check();
 }
@@ -190,6 +191,24 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
     const auto match = static_cast<FrameId>(r->candidate);
     r->verification = verifier.Verify(features, fv, frame_features[match], database.direct_index(match), intrinsics);
     if (r->verification.verified && options.pose_walk_steps > 0 && !PoseWalk(bow, fv, features, r)) {
+      r->status = DetectionStatus::kFailedGeometry;
+      return;
+    }
+  }
+  if (r->verification.verified && options.max_neighbour_inlier_ratio > 0) {
+    const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
+    const bool with_pose = r->verification.has_pose;  // compare like with like
+    int neighbour_inliers = 0;
+    for (const std::int64_t n : {r->candidate - 1, r->candidate + 1}) {
+      if (n < 0 || n > last) continue;
+      const auto f = static_cast<FrameId>(n);
+      const GeometricVerificationResult v = with_pose ? verifier.Verify(features, fv, frame_features[f], database.direct_index(f), intrinsics)
+                                                      : verifier.Verify(features, fv, frame_features[f], database.direct_index(f));
+      ++r->candidates_verified;
+      neighbour_inliers = std::max(neighbour_inliers, v.num_inliers);
+    }
+    r->neighbour_inlier_ratio = static_cast<double>(neighbour_inliers) / std::max(1, r->verification.num_inliers);
+    if (r->neighbour_inlier_ratio > options.max_neighbour_inlier_ratio) {
       r->status = DetectionStatus::kFailedGeometry;
       return;
     }
