@@ -1,10 +1,12 @@
 #include "loopdetect/loop_detector.h"
 
 #include <atomic>
+#include <cstdlib>
 #include <thread>
 
 #include <gtest/gtest.h>
 
+#include "loopdetect/config.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/ground_truth.h"
@@ -68,8 +70,11 @@ void ExpectSameDecisions(const std::vector<DetectionResult>& a, const std::vecto
   }
 }
 
+// With the shipped demo configuration (config/sample.yaml: its detector and verification
+// settings are chosen for frames ~10 m apart, see the comments there).
 TEST(LoopDetector, FindsTheDemoLoopsWithoutFalsePositives) {
-  LoopDetector detector(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  const RunConfig config = LoadRunConfig(std::string(LOOPDETECT_SOURCE_DIR) + "/config/sample.yaml");
+  LoopDetector detector(Demo().vocabulary, config.detector, {}, Demo().dataset.intrinsics());
   const auto results = RunDetector(&detector, 0, Demo().dataset.size());
   std::vector<std::pair<int, int>> detections;
   for (const DetectionResult& r : results)
@@ -132,6 +137,92 @@ TEST(LoopDetector, LoadingACheckpointAndContinuingGivesTheUninterruptedResults) 
   results.insert(results.end(), rest.begin(), rest.end());
   ExpectSameDecisions(results, expected);
   for (std::size_t i = 0; i < n; ++i) EXPECT_EQ(resumed.result(static_cast<FrameId>(i)).status, expected[i].status);
+}
+
+// detector.confirm_window: a verified loop is reported only when the next frame verifies a match
+// within the window of it; the decisions are exactly those of the undelayed run, filtered.
+TEST(LoopDetector, ConfirmWindowKeepsOnlyLoopsConfirmedByTheNextFrame) {
+  const std::size_t n = Demo().dataset.size();
+  LoopDetector plain(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  const auto raw = RunDetector(&plain, 0, n);
+  LoopDetectorOptions o = DemoOptions();
+  o.confirm_window = 3;
+  LoopDetector delayed(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  const auto returned = RunDetector(&delayed, 0, n);
+  int confirmed = 0, unconfirmed = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool verified = raw[i].status == DetectionStatus::kLoop;
+    // What Process() returned: never a loop, pending where the plain run verified one.
+    EXPECT_NE(returned[i].status, DetectionStatus::kLoop) << i;
+    EXPECT_EQ(returned[i].status == DetectionStatus::kPendingConfirmation, verified) << i;
+    EXPECT_EQ(returned[i].match, raw[i].match) << i;
+    const DetectionStatus now = delayed.result(static_cast<FrameId>(i)).status;
+    if (!verified) {
+      EXPECT_EQ(now, raw[i].status) << i;
+      continue;
+    }
+    if (i + 1 == n) {
+      EXPECT_EQ(now, DetectionStatus::kPendingConfirmation);
+      continue;
+    }
+    const bool next_near = raw[i + 1].status == DetectionStatus::kLoop && std::abs(raw[i + 1].match - raw[i].match) <= 3;
+    EXPECT_EQ(now, next_near ? DetectionStatus::kLoop : DetectionStatus::kUnconfirmed) << i;
+    EXPECT_EQ(returned[i + 1].confirmed_frame, next_near ? static_cast<std::int64_t>(i) : -1) << i;
+    (next_near ? confirmed : unconfirmed)++;
+  }
+  EXPECT_GT(confirmed, 10);
+  EXPECT_GT(unconfirmed, 0);
+  EXPECT_EQ(delayed.loops().size(), static_cast<std::size_t>(confirmed));
+  EXPECT_EQ(delayed.stats().loops, static_cast<std::size_t>(confirmed));
+
+  // A checkpoint taken while a loop is pending resumes to the same decisions.
+  std::size_t cut = 0;
+  for (std::size_t i = n / 2; i + 1 < n && cut == 0; ++i)
+    if (returned[i].status == DetectionStatus::kPendingConfirmation) cut = i + 1;
+  ASSERT_GT(cut, 0u);
+  test::TempDir dir;
+  LoopDetector first(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  RunDetector(&first, 0, cut);
+  first.Save(dir.file("state.ldck"));
+  LoopDetector resumed = LoopDetector::Load(dir.file("state.ldck"), Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  RunDetector(&resumed, cut, n);
+  for (std::size_t i = 0; i < n; ++i) {
+    EXPECT_EQ(resumed.result(static_cast<FrameId>(i)).status, delayed.result(static_cast<FrameId>(i)).status) << i;
+    EXPECT_EQ(resumed.result(static_cast<FrameId>(i)).confirmed_frame, returned[i].confirmed_frame) << i;
+  }
+  EXPECT_EQ(resumed.stats().loops, delayed.stats().loops);
+}
+
+// detector.max_neighbour_inlier_ratio: the old frames next to the match are verified and the loop
+// is rejected exactly when one of them keeps more than the given fraction of the match's inliers.
+TEST(LoopDetector, NeighbourInlierRatioRejectsExactlyTheLoopsAboveIt) {
+  const std::size_t n = Demo().dataset.size();
+  LoopDetector off(Demo().vocabulary, DemoOptions(), {}, Demo().dataset.intrinsics());
+  const auto plain = RunDetector(&off, 0, n);
+  LoopDetectorOptions o = DemoOptions();
+  o.max_neighbour_inlier_ratio = 1e9;  // measures, never rejects
+  LoopDetector measuring(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  const auto measured = RunDetector(&measuring, 0, n);
+  o.max_neighbour_inlier_ratio = 0.6;
+  LoopDetector rejecting(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+  const auto filtered = RunDetector(&rejecting, 0, n);
+  int rejected = 0, kept = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    EXPECT_EQ(plain[i].neighbour_inlier_ratio, -1.0) << i;
+    EXPECT_EQ(measured[i].status, plain[i].status) << i;
+    EXPECT_EQ(measured[i].match, plain[i].match) << i;
+    if (plain[i].status != DetectionStatus::kLoop) {
+      EXPECT_NE(filtered[i].status, DetectionStatus::kLoop) << i;
+      continue;
+    }
+    EXPECT_GE(measured[i].neighbour_inlier_ratio, 0.0) << i;
+    const bool keep = measured[i].neighbour_inlier_ratio <= 0.6;
+    EXPECT_EQ(filtered[i].status, keep ? DetectionStatus::kLoop : DetectionStatus::kFailedGeometry) << i;
+    EXPECT_EQ(filtered[i].neighbour_inlier_ratio, measured[i].neighbour_inlier_ratio) << i;
+    (keep ? kept : rejected)++;
+  }
+  EXPECT_GT(kept, 10);
+  EXPECT_GT(rejected, 0);
 }
 
 TEST(LoopDetector, CheckpointOfAnotherVocabularyIsRefused) {

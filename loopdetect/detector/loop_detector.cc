@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cmath>
+#include <cstdlib>
 #include <mutex>
 #include <stdexcept>
 
@@ -57,6 +58,8 @@ const char* ToString(DetectionStatus status) {
     case DetectionStatus::kNoIsland: return "no_island";
     case DetectionStatus::kNoTemporalConsistency: return "no_temporal_consistency";
     case DetectionStatus::kFailedGeometry: return "failed_geometry";
+    case DetectionStatus::kPendingConfirmation: return "pending_confirmation";
+    case DetectionStatus::kUnconfirmed: return "unconfirmed";
   }
   return "unknown";
 }
@@ -93,6 +96,8 @@ void LoopDetectorOptions::Check() const {
   require(pose_walk_min_inlier_fraction >= 0.0 && pose_walk_min_inlier_fraction <= 1.0,
           "pose_walk_min_inlier_fraction must be in [0, 1]");
   require(pose_walk_max_flow_px >= 0.0, "pose_walk_max_flow_px must be >= 0");
+  require(confirm_window >= 0, "confirm_window must be >= 0");
+  require(max_neighbour_inlier_ratio >= 0.0, "max_neighbour_inlier_ratio must be >= 0");
   if (!errors.empty()) throw InvalidArgumentError("invalid detector options:" + errors);
   verification.Check();
 }
@@ -187,6 +192,24 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
     const auto match = static_cast<FrameId>(r->candidate);
     r->verification = VerifyAgainst(features, fv, match, true);
     if (r->verification.verified && options.pose_walk_steps > 0 && !PoseWalk(bow, fv, features, r)) {
+      r->status = DetectionStatus::kFailedGeometry;
+      return;
+    }
+  }
+  if (r->verification.verified && options.max_neighbour_inlier_ratio > 0) {
+    const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
+    const bool with_pose = r->verification.has_pose;  // compare like with like
+    int neighbour_inliers = 0;
+    for (const std::int64_t n : {r->candidate - 1, r->candidate + 1}) {
+      if (n < 0 || n > last) continue;
+      const auto f = static_cast<FrameId>(n);
+      const GeometricVerificationResult v = with_pose ? verifier.Verify(features, fv, frame_features[f], database.direct_index(f), intrinsics)
+                                                      : verifier.Verify(features, fv, frame_features[f], database.direct_index(f));
+      ++r->candidates_verified;
+      neighbour_inliers = std::max(neighbour_inliers, v.num_inliers);
+    }
+    r->neighbour_inlier_ratio = static_cast<double>(neighbour_inliers) / std::max(1, r->verification.num_inliers);
+    if (r->neighbour_inlier_ratio > options.max_neighbour_inlier_ratio) {
       r->status = DetectionStatus::kFailedGeometry;
       return;
     }
@@ -372,6 +395,16 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
   d.CachedTransform(features, &bow, &fv);
   r.times.transform_ms = MillisecondsSince(start);
   d.Detect(bow, fv, features, &r);
+  if (d.options.confirm_window > 0 && r.status == DetectionStatus::kLoop) r.status = DetectionStatus::kPendingConfirmation;
+  // The previous frame's pending loop is confirmed by this frame's verified match near it.
+  std::optional<DetectionStatus> previous_status;
+  if (!d.results.empty() && d.results.back().status == DetectionStatus::kPendingConfirmation) {
+    const DetectionResult& previous = d.results.back();
+    const bool confirmed = r.status == DetectionStatus::kPendingConfirmation &&
+                           std::abs(r.match - previous.match) <= d.options.confirm_window;
+    previous_status = confirmed ? DetectionStatus::kLoop : DetectionStatus::kUnconfirmed;
+    if (confirmed) r.confirmed_frame = static_cast<std::int64_t>(previous.query);
+  }
   d.database.Add(bow, fv);
   d.timestamps.push_back(timestamp_s);
   d.frame_features.push_back(std::move(features));
@@ -379,6 +412,10 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
   r.times.total_ms = features_ms + MillisecondsSince(start);
   {
     std::unique_lock<std::shared_mutex> lock(d.results_mutex);
+    if (previous_status) {
+      d.results.back().status = *previous_status;
+      d.num_loops += *previous_status == DetectionStatus::kLoop;
+    }
     d.results.push_back(r);
     d.num_loops += r.status == DetectionStatus::kLoop;
     d.num_postings = d.database.num_postings();
