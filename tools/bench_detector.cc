@@ -12,6 +12,7 @@
 #include "tools/bench_detector.h"
 #include "tools/feature_pipeline.h"
 #include "tools/progress_bar.h"
+#include "tools/run_outputs.h"
 
 namespace loopdetect::cli {
 namespace {
@@ -35,7 +36,7 @@ double ReplayWallMs(const RunConfig& config, const Dataset& dataset, const std::
   ProgressBar bar(pipelined ? "pipelined" : "sequential", dataset.size());
   for (std::size_t i = 0; i < dataset.size(); ++i) {
     FeaturePipeline::Item item = pipeline.Next(i);
-    results->push_back(detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms));
+    RecordResult(detector, detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms), results);
     bar.Update(i + 1);
   }
   bar.Finish();

@@ -83,9 +83,7 @@ int RunDetector(const RunArgs& args) {
         item = pipeline->Next(i);
         if (!args.cache.empty()) to_cache.push_back(item.features);
       }
-      results.push_back(detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms));
-      // detector.confirm_window: this frame settles the previous frame's pending loop.
-      if (i > 0 && results[i - 1].status == DetectionStatus::kPendingConfirmation) results[i - 1].status = detector.result(i - 1).status;
+      RecordResult(detector, detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms), &results);
       bar.Update(i + 1);
     }
     bar.Finish();

@@ -71,6 +71,13 @@ std::string TimingJson(const std::vector<StageSummary>& stages, std::size_t fram
 
 }  // namespace
 
+void RecordResult(const LoopDetector& detector, DetectionResult result, std::vector<DetectionResult>* results) {
+  results->push_back(std::move(result));
+  const std::size_t i = results->size() - 1;
+  if (i > 0 && (*results)[i - 1].status == DetectionStatus::kPendingConfirmation)
+    (*results)[i - 1].status = detector.result(static_cast<FrameId>(i - 1)).status;
+}
+
 std::optional<GroundTruth> BuildGroundTruth(const RunConfig& config, const Dataset& dataset, std::string* source) {
   if (!config.ground_truth_pairs.empty()) {
     *source = "pairs file " + config.ground_truth_pairs;

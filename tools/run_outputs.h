@@ -26,6 +26,10 @@ struct RunOutputs {
   std::vector<StageSummary> stages;
 };
 
+// Appends the result of the frame just processed and, with detector.confirm_window, settles the
+// previous frame's pending loop as the detector did (confirmed or unconfirmed).
+void RecordResult(const LoopDetector& detector, DetectionResult result, std::vector<DetectionResult>* results);
+
 // Ground truth for the dataset as the config asks: the external pair list when given, else from
 // the poses when the dataset has positions, else none.
 std::optional<GroundTruth> BuildGroundTruth(const RunConfig& config, const Dataset& dataset, std::string* source);

@@ -162,7 +162,7 @@ int RunSweep(const SweepArgs& args) {
       LoopDetector detector(vocabulary, c.detector, c.features, dataset.intrinsics());
       detector.UseReplayCache(replay);
       for (std::size_t i = 0; i < dataset.size(); ++i) {
-        results[s].push_back(detector.Process((*features)[i], dataset.frame(i).timestamp_s));
+        RecordResult(detector, detector.Process((*features)[i], dataset.frame(i).timestamp_s), &results[s]);
         bar.Update(++frames_done);
       }
     }

@@ -203,8 +203,7 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
     for (const std::int64_t n : {r->candidate - 1, r->candidate + 1}) {
       if (n < 0 || n > last) continue;
       const auto f = static_cast<FrameId>(n);
-      const GeometricVerificationResult v = with_pose ? verifier.Verify(features, fv, frame_features[f], database.direct_index(f), intrinsics)
-                                                      : verifier.Verify(features, fv, frame_features[f], database.direct_index(f));
+      const GeometricVerificationResult v = VerifyAgainst(features, fv, f, with_pose);
       ++r->candidates_verified;
       neighbour_inliers = std::max(neighbour_inliers, v.num_inliers);
     }
