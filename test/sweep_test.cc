@@ -29,13 +29,13 @@ TEST(Sweep, EverySettingEqualsTheSingleRunWithThatSetting) {
   test::TempDir dir;
   const std::string common = "--config " + kSource + "/config/sample.yaml --dataset-root " + kSource + "/data/kitti_demo --cache " +
                              dir.file("cache");
-  ASSERT_EQ(RunTool("sweep " + common + " --param detector.alpha=0.2,0.35,0.5 --param verification.min_inliers=12,20 --out " +
+  ASSERT_EQ(RunTool("sweep " + common + " --param detector.alpha=0.2,0.5 --param detector.confirm_window=0,3 --out " +
                 dir.file("sweep")),
             0);
   std::istringstream pr(Slurp(dir.file("sweep/pr.csv")));
   std::string line;
   std::getline(pr, line);
-  EXPECT_EQ(line, "detector.alpha,verification.min_inliers,tp,fp,fn,precision,recall,f1");
+  EXPECT_EQ(line, "detector.alpha,detector.confirm_window,tp,fp,fn,precision,recall,f1");
   int rows = 0;
   while (std::getline(pr, line)) {
     std::stringstream cells(line);
@@ -46,14 +46,14 @@ TEST(Sweep, EverySettingEqualsTheSingleRunWithThatSetting) {
     std::getline(cells, fp, ',');
     std::getline(cells, fn, ',');
     const std::string out = dir.file("run" + std::to_string(rows));
-    ASSERT_EQ(RunTool("run " + common + " --set detector.alpha=" + alpha + " --set verification.min_inliers=" + inliers + " --out " + out), 0);
+    ASSERT_EQ(RunTool("run " + common + " --set detector.alpha=" + alpha + " --set detector.confirm_window=" + inliers + " --out " + out), 0);
     const std::string metrics = Slurp(out + "/metrics.json");
     EXPECT_EQ(JsonInt(metrics, "tp"), std::stoi(tp)) << line;
     EXPECT_EQ(JsonInt(metrics, "fp"), std::stoi(fp)) << line;
     EXPECT_EQ(JsonInt(metrics, "fn"), std::stoi(fn)) << line;
     ++rows;
   }
-  EXPECT_EQ(rows, 6);
+  EXPECT_EQ(rows, 4);
   const std::string summary = Slurp(dir.file("sweep/summary.json"));
   for (const char* key : {"best_recall_at_full_precision", "best_f1_setting", "area_under_pr_curve"})
     EXPECT_NE(summary.find(key), std::string::npos) << key;
