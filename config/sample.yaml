@@ -5,7 +5,7 @@ dataset:
   root: ../data/kitti_demo   # relative paths in a config are relative to the config file
   sequence: "00"
 vocabulary:
-  file: ""                   # train k=10, L=5 on every 3rd frame of the sequence
+  file: ../data/kitti_demo/vocabulary.ldv   # k=10, L=5, trained on every 3rd frame of this sequence (seed 0)
   k: 10
   levels: 5
 detector:

@@ -310,6 +310,12 @@ TEST(LoopDetectorOptions, InvalidValuesAreAllListed) {
 namespace loopdetect {
 namespace {
 
+TEST(LoopDetector, ShippedDemoVocabularyIsTheOneTrainedOnEveryThirdDemoFrame) {
+  // data/kitti_demo/vocabulary.ldv must stay what config/sample.yaml's comment says it is.
+  const Vocabulary shipped = Vocabulary::Load(std::string(LOOPDETECT_SOURCE_DIR) + "/data/kitti_demo/vocabulary.ldv");
+  EXPECT_TRUE(shipped == *Demo().vocabulary);
+}
+
 TEST(ReplayCache, SharedAcrossSettingsGivesExactlyTheUncachedDecisions) {
   const auto cache = MakeReplayCache();
   for (double alpha : {0.2, 0.4, 0.2}) {
