@@ -13,6 +13,7 @@ using Action = std::function<int()>;  // returns the process exit code
 void AddVocabCommands(CLI::App& app, Action* action);
 void AddBenchCommand(CLI::App& app, Action* action);
 void AddRunCommand(CLI::App& app, Action* action);
+void AddGtCommand(CLI::App& app, Action* action);
 
 // Exit codes shared by every command.
 constexpr int kExitOk = 0;

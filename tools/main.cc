@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   AddVocabCommands(app, &action);
   AddRunCommand(app, &action);
   AddBenchCommand(app, &action);
+  AddGtCommand(app, &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
