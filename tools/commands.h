@@ -14,6 +14,7 @@ void AddVocabCommands(CLI::App& app, Action* action);
 void AddBenchCommand(CLI::App& app, Action* action);
 void AddRunCommand(CLI::App& app, Action* action);
 void AddGtCommand(CLI::App& app, Action* action);
+void AddRetrievalCommand(CLI::App& app, Action* action);
 
 // Exit codes shared by every command.
 constexpr int kExitOk = 0;

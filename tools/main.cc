@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   AddRunCommand(app, &action);
   AddBenchCommand(app, &action);
   AddGtCommand(app, &action);
+  AddRetrievalCommand(app, &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
