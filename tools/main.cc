@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   AddRunCommand(app, &action);
   AddSweepCommand(app, &action);
   AddBenchCommand(app, &action);
+  AddGtCommand(app, &action);
+  AddRetrievalCommand(app, &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
