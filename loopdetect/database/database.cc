@@ -100,6 +100,10 @@ std::vector<QueryResult> Database::Query(const BowVector& bow, int max_results, 
     for (const BowEntry& e : bow.entries)
       if (e.weight > 0) kl_constant += e.weight * (std::log(e.weight) - log_eps);
   // Every term above is non-zero for positive weights, so a zero sum means "no shared word".
+  // The best max_results are kept in a min-heap while scanning, instead of sorting every frame.
+  auto better = [](const QueryResult& a, const QueryResult& b) { return a.score > b.score || (a.score == b.score && a.frame < b.frame); };
+  const auto k = static_cast<std::size_t>(max_results);
+  results.reserve(std::min<std::size_t>(k, static_cast<std::size_t>(last) + 1));
   for (FrameId f = 0; f <= last; ++f) {
     const double acc = accumulated_[f];
     if (acc == 0.0) continue;
@@ -113,12 +117,15 @@ std::vector<QueryResult> Database::Query(const BowVector& bow, int max_results, 
       case ScoringType::kBhattacharyya:
       case ScoringType::kDotProduct: score = acc; break;
     }
-    results.push_back({f, score});
-  }
-  auto better = [](const QueryResult& a, const QueryResult& b) { return a.score > b.score || (a.score == b.score && a.frame < b.frame); };
-  if (results.size() > static_cast<std::size_t>(max_results)) {
-    std::nth_element(results.begin(), results.begin() + max_results, results.end(), better);
-    results.resize(static_cast<std::size_t>(max_results));
+    const QueryResult r{f, score};
+    if (results.size() < k) {
+      results.push_back(r);
+      std::push_heap(results.begin(), results.end(), better);  // worst kept result on top
+    } else if (better(r, results.front())) {
+      std::pop_heap(results.begin(), results.end(), better);
+      results.back() = r;
+      std::push_heap(results.begin(), results.end(), better);
+    }
   }
   std::sort(results.begin(), results.end(), better);
   return results;
