@@ -12,6 +12,13 @@ endif()
 option(LOOPDETECT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LOOPDETECT_BUILD_TOOLS "Build the loopdetect command-line tool" ON)
 option(LOOPDETECT_NATIVE "Compile for the host CPU (-march=native)" OFF)
+# Reliability builds (tools/sanitize.sh, tools/fuzz.sh): every target, the library included, is
+# instrumented. address = AddressSanitizer + UndefinedBehaviorSanitizer (any UB aborts), thread =
+# ThreadSanitizer. LOOPDETECT_FUZZ builds the libFuzzer targets of test/fuzz/ (clang only) with
+# ASan + UBSan.
+set(LOOPDETECT_SANITIZE "" CACHE STRING "Sanitizer build: address (ASan + UBSan) or thread (TSan); empty = none")
+set_property(CACHE LOOPDETECT_SANITIZE PROPERTY STRINGS "" address thread)
+option(LOOPDETECT_FUZZ "Build the libFuzzer targets in test/fuzz/ (clang, -fsanitize=fuzzer,address,undefined)" OFF)
 
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio)
 find_package(Eigen3 REQUIRED NO_MODULE)
@@ -21,6 +28,30 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 
 set(LOOPDETECT_WARNINGS -Wall -Wextra -Wpedantic)
+
+set(LOOPDETECT_SANITIZER_FLAGS "")
+if(LOOPDETECT_SANITIZE STREQUAL "address")
+  set(LOOPDETECT_SANITIZER_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+elseif(LOOPDETECT_SANITIZE STREQUAL "thread")
+  set(LOOPDETECT_SANITIZER_FLAGS -fsanitize=thread)
+elseif(NOT LOOPDETECT_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "LOOPDETECT_SANITIZE must be address, thread or empty (got '${LOOPDETECT_SANITIZE}')")
+endif()
+if(LOOPDETECT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "LOOPDETECT_FUZZ needs clang (libFuzzer): configure with CXX=clang++-14")
+  endif()
+  if(LOOPDETECT_SANITIZE STREQUAL "thread")
+    message(FATAL_ERROR "LOOPDETECT_FUZZ uses ASan + UBSan; it cannot be combined with LOOPDETECT_SANITIZE=thread")
+  endif()
+  # Coverage instrumentation everywhere; the fuzz targets link libFuzzer's main (-fsanitize=fuzzer).
+  set(LOOPDETECT_SANITIZER_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
+endif()
+if(LOOPDETECT_SANITIZER_FLAGS)
+  add_compile_options(${LOOPDETECT_SANITIZER_FLAGS} -fno-omit-frame-pointer)
+  string(REPLACE "fuzzer-no-link," "" LOOPDETECT_SANITIZER_LINK_FLAGS "${LOOPDETECT_SANITIZER_FLAGS}")
+  add_link_options(${LOOPDETECT_SANITIZER_LINK_FLAGS})
+endif()
 # popcnt is on every x86-64 CPU made since 2008; without it std::popcount is a slow table walk.
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-mpopcnt LOOPDETECT_HAS_MPOPCNT)
@@ -64,18 +95,49 @@ if(LOOPDETECT_BUILD_TESTS)
   file(GLOB LOOPDETECT_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/*_test.cc)
   add_executable(loopdetect_tests ${LOOPDETECT_TEST_SOURCES})
   target_link_libraries(loopdetect_tests PRIVATE loopdetect GTest::gtest GTest::gtest_main Threads::Threads)
-  add_dependencies(loopdetect_tests loopdetect_cli)  # the CLI tests run the built tool
   target_include_directories(loopdetect_tests PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_options(loopdetect_tests PRIVATE ${LOOPDETECT_WARNINGS})
   target_compile_definitions(loopdetect_tests PRIVATE
     LOOPDETECT_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/test/data"
-    LOOPDETECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    LOOPDETECT_CLI_PATH="$<TARGET_FILE:loopdetect_cli>")
+    LOOPDETECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(TARGET loopdetect_cli)
+    add_dependencies(loopdetect_tests loopdetect_cli)  # the CLI tests run the built tool
+    target_compile_definitions(loopdetect_tests PRIVATE LOOPDETECT_CLI_PATH="$<TARGET_FILE:loopdetect_cli>")
+  else()  # LOOPDETECT_BUILD_TOOLS=OFF (e.g. the TSan build): the CLI tests fail, run the others
+    target_compile_definitions(loopdetect_tests PRIVATE LOOPDETECT_CLI_PATH="loopdetect-not-built")
+  endif()
   include(GoogleTest)
-  gtest_discover_tests(loopdetect_tests DISCOVERY_TIMEOUT 60)
-  add_test(NAME InstalledPackageWorksWithFindPackage
-    COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-      -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test -P ${PROJECT_SOURCE_DIR}/test/consumer/run_consumer_test.cmake)
+  # A hung test fails after 10 minutes instead of holding CI to its limit.
+  gtest_discover_tests(loopdetect_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Packaging, not memory safety: an instrumented library would need the sanitizer runtime in the
+  # consumer's link too, so sanitizer builds leave this test out.
+  if(NOT LOOPDETECT_SANITIZER_FLAGS)
+    add_test(NAME InstalledPackageWorksWithFindPackage
+      COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+        -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test -P ${PROJECT_SOURCE_DIR}/test/consumer/run_consumer_test.cmake)
+  endif()
+endif()
+
+if(LOOPDETECT_FUZZ)
+  # One libFuzzer target per parser: test/fuzz/fuzz_<parser>.cc (run them with tools/fuzz.sh).
+  file(GLOB LOOPDETECT_FUZZ_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/fuzz/fuzz_*.cc)
+  foreach(source ${LOOPDETECT_FUZZ_SOURCES})
+    get_filename_component(name ${source} NAME_WE)
+    add_executable(${name} ${source})
+    target_link_libraries(${name} PRIVATE loopdetect)
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+    target_compile_options(${name} PRIVATE ${LOOPDETECT_WARNINGS})
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
+    list(APPEND LOOPDETECT_FUZZ_TARGETS ${name})
+  endforeach()
+  # Writes the seed corpus of test/fuzz/corpus/ with the library's own writers.
+  add_executable(fuzz_make_corpus ${PROJECT_SOURCE_DIR}/test/fuzz/make_corpus.cc)
+  target_link_libraries(fuzz_make_corpus PRIVATE loopdetect)
+  target_include_directories(fuzz_make_corpus PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_options(fuzz_make_corpus PRIVATE ${LOOPDETECT_WARNINGS})
+  set_target_properties(fuzz_make_corpus PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
+  add_custom_target(fuzz_targets DEPENDS ${LOOPDETECT_FUZZ_TARGETS} fuzz_make_corpus)
 endif()
 
 # Installation + exported package so that find_package(loopdetect) works for a SLAM project.

@@ -60,6 +60,8 @@ std::string GetConfigValue(const RunConfig& config, const std::string& key);
 // All keys in a fixed order.
 std::vector<std::string> ConfigKeys();
 // The whole configuration as YAML (every key, current values): written next to the results.
+// Relative paths are written absolute (resolved against the working directory), so that
+// LoadRunConfig of the text gives back the same configuration wherever the file is.
 std::string ConfigToYaml(const RunConfig& config);
 // InvalidArgument problems of every options struct, as ConfigError lines.
 void CheckRunConfig(const RunConfig& config, const std::string& source);

@@ -255,6 +255,13 @@ std::vector<Binding> MakeBindings() {
   return b;
 }
 
+// Keys holding a file or folder path (relative ones are resolved against the config's folder).
+bool IsPathKey(const std::string& key) {
+  static const std::vector<std::string> kPathKeys = {"dataset.root", "dataset.poses_file", "dataset.times_file",
+                                                     "vocabulary.file", "ground_truth.pairs_file"};
+  return std::find(kPathKeys.begin(), kPathKeys.end(), key) != kPathKeys.end();
+}
+
 const std::vector<Binding>& Bindings() {
   static const std::vector<Binding> bindings = MakeBindings();
   return bindings;
@@ -270,7 +277,12 @@ const Binding* FindBinding(const std::string& key) {
 void Flatten(const YAML::Node& node, const std::string& prefix, std::vector<std::pair<std::string, std::string>>* out,
              std::vector<std::string>* problems, std::map<std::string, int>* lines) {
   for (const auto& item : node) {
-    const std::string name = item.first.as<std::string>();
+    if (!item.first.IsScalar()) {  // "? [a, b]: 1": a list or mapping as a key
+      problems->push_back("line " + std::to_string(item.first.Mark().line + 1) + ": " +
+                          (prefix.empty() ? std::string("a key") : "a key in " + prefix) + " is not a plain name");
+      continue;
+    }
+    const std::string name = item.first.Scalar();
     const std::string key = prefix.empty() ? name : prefix + "." + name;
     const YAML::Node& value = item.second;
     (*lines)[key] = item.first.Mark().line + 1;
@@ -371,8 +383,17 @@ std::string ConfigToYaml(const RunConfig& config) {
       out += s + ":\n";
       section = s;
     }
+    std::string text = b.get(config);
+    // A relative path holds relative to the working directory; read back from the written file
+    // it would be taken relative to the file's folder. Written absolute, the YAML is a config that
+    // means the same from anywhere (the round trip is what the fuzz target checks).
+    if (IsPathKey(b.key) && !text.empty() && std::filesystem::path(text).is_relative()) {
+      std::error_code ec;
+      const std::filesystem::path absolute = std::filesystem::absolute(text, ec);
+      if (!ec) text = absolute.lexically_normal().string();
+    }
     YAML::Emitter value;
-    value << b.get(config);
+    value << text;
     out += "  " + b.key.substr(dot + 1) + ": " + value.c_str() + "\n";
   }
   return out;
@@ -429,8 +450,6 @@ RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>&
   RunConfig config;
   // Relative paths written in a config file are relative to the file's folder, so that a config
   // works from any working directory; paths given with --set are relative to the working directory.
-  static const std::vector<std::string> kPathKeys = {"dataset.root", "dataset.poses_file", "dataset.times_file",
-                                                     "vocabulary.file", "ground_truth.pairs_file"};
   const std::filesystem::path config_dir = std::filesystem::path(path).parent_path();
   for (const auto& [key, text] : values) {
     const Binding* b = FindBinding(key);
@@ -441,7 +460,7 @@ RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>&
     }
     std::string value = text;
     if (!value.empty() && std::filesystem::path(value).is_relative() &&
-        std::find(kPathKeys.begin(), kPathKeys.end(), key) != kPathKeys.end())
+        IsPathKey(key))
       value = (config_dir / value).lexically_normal().string();
     try {
       b->set(config, value);

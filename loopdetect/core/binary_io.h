@@ -55,7 +55,7 @@ class BinaryReader {
     const std::uint64_t count = Get<std::uint64_t>();
     if (count > (size_ - offset_) / sizeof(T)) Fail("element count " + std::to_string(count) + " exceeds the file size");
     std::vector<T> values(static_cast<std::size_t>(count));
-    std::memcpy(values.data(), data_ + offset_, count * sizeof(T));
+    if (count != 0) std::memcpy(values.data(), data_ + offset_, count * sizeof(T));  // data() may be null
     offset_ += count * sizeof(T);
     return values;
   }

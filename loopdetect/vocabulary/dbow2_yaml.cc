@@ -13,10 +13,12 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <new>
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
 #include <string>
@@ -193,6 +195,50 @@ class Reader {
   const std::string& path_;
 };
 
+// OpenCV 4.6's YAML parser never returns on some malformed text: once the first top-level
+// collection ends before the end of the text, it moves 3 characters on and, at a '-' that does
+// not start "---", loops forever (found by fuzz_vocabulary_dbow2; e.g. "%YAML:1.0\n - 1\nx  -\n ").
+// A DBoW2 file is one block mapping that starts at column 0 ("vocabulary:") and runs to the end,
+// with no document markers after it, so text of any other shape is refused before OpenCV sees
+// it: then its top-level mapping can only end at the end of the text (or with an error).
+void CheckDocumentShape(const std::string& text, const std::string& path) {
+  auto fail = [&](std::size_t line, const std::string& what) {
+    throw FormatError(path + ":" + std::to_string(line) + ": DBoW2 vocabulary: " + what);
+  };
+  const std::size_t nul = text.find('\0');
+  if (nul != std::string::npos)
+    fail(1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(nul), '\n')),
+         "NUL byte in a YAML file");
+  bool content = false, document_start = false;
+  std::size_t line_number = 0;
+  for (std::size_t begin = 0; begin < text.size();) {
+    std::size_t end = text.find('\n', begin);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(begin, end - begin);
+    begin = end + 1;
+    ++line_number;
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    if (!content) {
+      if (first == std::string::npos || line[first] == '#') continue;  // blank or comment
+      if (first == 0 && line[0] == '%') continue;                        // directive (%YAML:1.0)
+      if (line.compare(0, 3, "---") == 0 && !document_start) {
+        const std::size_t rest = line.find_first_not_of(" \t\r", 3);
+        if (rest != std::string::npos && line[rest] != '#') fail(line_number, "content on the '---' line");
+        document_start = true;
+        continue;
+      }
+      const char c = line[0];
+      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '"' || c == '\''))
+        fail(line_number, "expected a mapping at column 0 (\"vocabulary:\"), as DBoW2 writes it");
+      content = true;
+      continue;
+    }
+    if (line.compare(0, 3, "---") == 0 || line.compare(0, 3, "...") == 0)
+      fail(line_number, "a second YAML document ('" + line.substr(0, 3) + "'); a DBoW2 file holds one");
+  }
+  if (!content) fail(line_number, "no content after the YAML header");
+}
+
 Vocabulary ParseVocabulary(const cv::FileStorage& fs, const std::string& path) {
   const Reader r(path);
   const cv::FileNode voc = fs["vocabulary"];
@@ -295,6 +341,7 @@ Vocabulary ReadDbow2Yaml(const std::string& path) {
   if (data.empty()) throw FormatError(path + ": empty file, not a DBoW2 vocabulary");
   if (IsGzip(data)) data = Gunzip(data, path);
   if (data.empty()) throw FormatError(path + ": empty gzip content, not a DBoW2 vocabulary");
+  CheckDocumentShape(data, path);
   try {
     cv::FileStorage fs;
     if (!fs.open(data, cv::FileStorage::READ | cv::FileStorage::MEMORY))
@@ -304,6 +351,14 @@ Vocabulary ReadDbow2Yaml(const std::string& path) {
   } catch (const cv::Exception& e) {
     throw FormatError(path +
                       ": cannot parse as a DBoW2 vocabulary: " + (e.err.empty() ? std::string(e.what()) : e.err));
+  } catch (const Error&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    // OpenCV's YAML parser lets standard exceptions out on some malformed input (e.g.
+    // std::length_error for a key that starts with ':').
+    throw FormatError(path + ": cannot parse as a DBoW2 vocabulary (OpenCV FileStorage: " + e.what() + ")");
   }
 }
 

@@ -1,0 +1,38 @@
+# KITTI odometry sequence 05 (or its render along the real trajectory).
+# loopdetect run --config config/kitti05.yaml --dataset-root /data/kitti --out out/kitti05
+dataset:
+  type: kitti
+  root: /data/kitti          # ROOT/sequences/05/image_0, ROOT/poses/05.txt
+  sequence: "05"
+features:
+  num_features: 1000
+  scale_factor: 1.2
+  num_levels: 8
+  fast_threshold: 20
+vocabulary:
+  file: ""                   # empty: train k=10, L=5 on every 3rd frame of the sequence itself
+  k: 10
+  levels: 5
+  weighting: tf-idf
+  scoring: l1
+  seed: 0
+  train_step: 3
+detector:
+  alpha: 0.3
+  k: 3
+  dislocal_s: 2.0
+  direct_index_levels_up: 2
+  # Improvements over DLoopDetector (verify_candidates: 1, pose_walk_steps: 0, min_inliers: 12
+  # reproduce it). Measured on the KITTI 05/06/07 renders, see the git log.
+  verify_candidates: 50      # verify the island's 50 best frames, keep the most inliers
+  pose_walk_steps: 30        # walk along the old path to where it passes the query (needs calib)
+verification:
+  method: direct_index
+  ratio: 0.6
+  ransac_threshold_px: 2.0
+  min_inliers: 30            # DLoopDetector: 12
+  seed: 0
+ground_truth:
+  radius_m: 4.0
+  min_gap_s: 10.0
+  min_travel_m: 25.0

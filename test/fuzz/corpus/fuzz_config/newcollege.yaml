@@ -1,0 +1,34 @@
+# New College (Cummins & Newman 2008): numbered JPEGs + ImageCollectionCoordinates.txt.
+# loopdetect run --config config/newcollege.yaml --dataset-root /data/newcollege --out out/newcollege
+dataset:
+  type: newcollege
+  root: /data/newcollege
+  newcollege_side: left      # left and right images are interleaved
+features:
+  num_features: 1500
+  scale_factor: 1.2
+  num_levels: 8
+  fast_threshold: 20
+vocabulary:
+  file: ""                   # empty: train k=10, L=5 on every 3rd frame of the sequence itself
+  k: 10
+  levels: 5
+  weighting: tf-idf
+  scoring: l1
+  seed: 0
+  train_step: 3
+detector:
+  alpha: 0.3
+  k: 3
+  dislocal_s: 2.0              # New College has no times: 1 frame = default_frame_interval_s
+  direct_index_levels_up: 2
+verification:
+  method: direct_index
+  ratio: 0.6
+  ransac_threshold_px: 2.0
+  min_inliers: 12
+  seed: 0
+ground_truth:
+  radius_m: 4.5
+  min_gap_s: 10.0
+  min_travel_m: 25.0

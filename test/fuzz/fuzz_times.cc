@@ -1,0 +1,13 @@
+// libFuzzer target: times files (ReadTimes, KITTI times.txt).
+#include <cstdint>
+#include <string>
+
+#include "loopdetect/pose_formats.h"
+#include "test/fuzz/fuzz_util.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace loopdetect;
+  const std::string path = fuzz::WriteInput(data, size, "times.txt");
+  fuzz::ExpectOnlyTypedErrors([&] { (void)ReadTimes(path); });
+  return 0;
+}
