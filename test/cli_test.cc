@@ -1,6 +1,4 @@
 // The loopdetect tool as a user runs it: exit codes, messages and output files.
-#include <sys/wait.h>
-
 #include <cstdio>
 #include <algorithm>
 #include <fstream>
@@ -8,35 +6,15 @@
 
 #include <gtest/gtest.h>
 
+#include "test/cli_util.h"
 #include "test/test_util.h"
 
 namespace loopdetect {
 namespace {
 
-struct Outcome {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-Outcome RunCli(const std::string& arguments) {
-  const std::string command = std::string("LOOPDETECT_NO_PROGRESS=1 ") + LOOPDETECT_CLI_PATH + " " + arguments + " 2>&1";
-  Outcome o;
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (!pipe) return o;
-  char buffer[4096];
-  std::size_t n;
-  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) o.output.append(buffer, n);
-  const int status = ::pclose(pipe);
-  o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return o;
-}
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::Outcome;
+using test::RunCli;
+using test::Slurp;
 
 const std::string kSource = LOOPDETECT_SOURCE_DIR;
 

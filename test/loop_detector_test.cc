@@ -1,14 +1,18 @@
 #include "loopdetect/loop_detector.h"
 
 #include <atomic>
+#include <cstring>
 #include <thread>
 
 #include <gtest/gtest.h>
 
+#include "loopdetect/core/checksum.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/ground_truth.h"
 #include "loopdetect/metrics.h"
+#include "loopdetect/vocabulary/vocabulary_access.h"
+#include "test/fixture_util.h"
 #include "test/test_util.h"
 
 namespace loopdetect {
@@ -144,6 +148,41 @@ TEST(LoopDetector, CheckpointOfAnotherVocabularyIsRefused) {
   vo.levels = 3;
   auto other = std::make_shared<Vocabulary>(Vocabulary::Train({Demo().features[0].descriptors}, vo));
   EXPECT_THROW(LoopDetector::Load(dir.file("state.ldck"), other, DemoOptions()), FormatError);
+}
+
+// A checkpoint is trusted input for the next detections and for the tool's outputs (which index
+// frame lists with a result's match): a sealed file whose state processing could never reach is
+// refused. Offsets below follow the layout of checkpoint.cc for one frame without features.
+TEST(LoopDetector, CheckpointsWithImpossibleStatesAreRefused) {
+  test::TempDir dir;
+  auto vocabulary = std::make_shared<const Vocabulary>(internal::MakeSyntheticVocabulary(3, 3, 7));
+  LoopDetectorOptions options;
+  options.direct_index_levels_up = 1;
+  LoopDetector detector(vocabulary, options);
+  detector.Process(Features{}, 0.0);
+  detector.Save(dir.file("good.ldck"));
+  const std::string good = test::ReadText(dir.file("good.ldck"));
+  auto patched = [&](std::size_t offset, const void* bytes, std::size_t size) {
+    std::string s = good;
+    std::memcpy(s.data() + offset, bytes, size);
+    const std::uint64_t checksum = internal::Hash64(s.data(), s.size() - 8);
+    std::memcpy(s.data() + s.size() - 8, &checksum, 8);
+    test::WriteText(dir.file("bad.ldck"), s);
+    return dir.file("bad.ldck");
+  };
+  // header 12 + database 60 + frame count 8 + frame 32 + previous bag 16 = 128: the window.
+  const std::int32_t huge = 0x7fffffff;
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(128, &huge, 4), vocabulary, options); },
+                                            {"invalid temporal window state"}));
+  // + window 16 + result count 8 = 152: the first result (status, query, time, match).
+  const std::int32_t loop = 0;
+  const std::int64_t match = 5;
+  std::string s = good;
+  std::memcpy(s.data() + 152, &loop, 4);
+  std::memcpy(s.data() + 168, &match, 8);
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(0, s.data(), 172), vocabulary, options); },
+                                            {"result of frame 0: frame numbers out of range"}));
+  EXPECT_EQ(LoopDetector::Load(patched(0, good.data(), 8), vocabulary, options).num_frames(), 1u);  // the layout is right
 }
 
 TEST(LoopDetector, ResultsCanBeReadFromAnotherThreadWhileFramesAreAdded) {

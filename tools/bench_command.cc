@@ -15,6 +15,7 @@
 #include "loopdetect/vocabulary/vocabulary_access.h"
 #include "tools/bench_baselines.h"
 #include "tools/bench_detector.h"
+#include "tools/bench_soak.h"
 #include "tools/commands.h"
 
 namespace loopdetect::cli {
@@ -169,6 +170,8 @@ void AddBenchCommand(CLI::App& app, Action* action) {
   detector->add_option("--queries", detector_args->queries, "Queries per database size")->capture_default_str();
   detector->add_option("--database-sizes", detector_args->database_sizes, "Database sizes for the query benchmark")->capture_default_str();
   detector->callback([action, detector_args] { *action = [detector_args] { return RunDetectorBench(*detector_args); }; });
+
+  AddSoakBench(root, action);
 
   auto args = std::make_shared<BenchArgs>();
   CLI::App* bench = root->add_subcommand("vocab", "Transform, load, ORBvoc import and training against DBoW2-style baselines");

@@ -6,8 +6,8 @@
 
 namespace loopdetect::cli {
 
-FeaturePipeline::FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded)
-    : dataset_(dataset), extractor_(options), threaded_(threaded) {
+FeaturePipeline::FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded, std::size_t first)
+    : dataset_(dataset), extractor_(options), threaded_(threaded), first_(first) {
   if (threaded_) worker_ = std::thread([this] { Produce(); });
 }
 
@@ -46,7 +46,7 @@ FeaturePipeline::Item FeaturePipeline::Extract(std::size_t i) {
 
 void FeaturePipeline::Produce() {
   try {
-    for (std::size_t i = 0; i < dataset_.size(); ++i) {
+    for (std::size_t i = first_; i < dataset_.size(); ++i) {
       Item item = Extract(i);
       std::unique_lock<std::mutex> lock(mutex_);
       changed_.wait(lock, [&] { return queue_.size() < 2 || stop_; });

@@ -16,13 +16,15 @@ namespace loopdetect::cli {
 // Extracts features on a second thread, at most two frames ahead of the detector.
 class FeaturePipeline {
  public:
-  FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded);
+  // Frames first, first + 1, ... (a resumed run starts after its checkpoint).
+  FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded, std::size_t first = 0);
   ~FeaturePipeline();
   struct Item {
     Features features;
     double ms = 0.0;
   };
-  // Features of frame i (frames are requested in order 0, 1, 2, ...); rethrows the worker's error.
+  // Features of frame i (frames are requested in order first, first + 1, ...); rethrows the
+  // worker's error.
   Item Next(std::size_t i);
 
  private:
@@ -31,6 +33,7 @@ class FeaturePipeline {
   const Dataset& dataset_;
   const FeatureExtractor extractor_;
   const bool threaded_;
+  const std::size_t first_;
   std::thread worker_;
   std::mutex mutex_;
   std::condition_variable changed_;

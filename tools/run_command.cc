@@ -1,6 +1,11 @@
 // loopdetect run: the main job. Replays a dataset through the detector and writes loops.csv,
 // metrics.json (when the ground truth is known), timing.json, config.yaml and a summary.
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -39,8 +44,82 @@ struct RunArgs {
   std::vector<std::string> sets;
   std::string out;
   std::string cache;
+  int checkpoint_every = 0;
+  bool resume = false;
 };
 
+// Creates the output folder and checks that files can be created in it, before any work: a run
+// that cannot write its results fails at once, with the reason.
+void PrepareOutputFolder(const std::string& out) {
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) throw IoError(out + ": cannot create the output folder: " + ec.message());
+  if (!std::filesystem::is_directory(out, ec)) throw IoError(out + ": the output folder is not a folder");
+  const std::string probe = out + "/.loopdetect_write_test." + std::to_string(::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw IoError(out + ": cannot write into the output folder: " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
+}
+
+// config.yaml without its run: section (how a run goes, not what it computes: pipelined, threads).
+std::string WithoutRunSection(const std::string& yaml) {
+  std::istringstream in(yaml);
+  std::string line, out;
+  bool in_run = false;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line[0] != ' ') in_run = line == "run:";
+    if (!in_run) out += line + "\n";
+  }
+  return out;
+}
+
+// A resumed run must compute what the interrupted one did: same configuration (OUT/config.yaml,
+// written when it started) but for the run: section.
+void CheckSameConfiguration(const std::string& saved_path, const std::string& current) {
+  std::string saved;
+  try {
+    saved = internal::ReadFile(saved_path);
+  } catch (const IoError&) {
+    throw IoError(saved_path + ": missing; cannot tell which configuration made the checkpoint");
+  }
+  if (WithoutRunSection(saved) == WithoutRunSection(current)) return;
+  std::istringstream a(WithoutRunSection(saved)), b(WithoutRunSection(current));
+  // Both list every key in the same order (ConfigToYaml): compare line by line.
+  std::string la, lb, differences, section;
+  while (std::getline(a, la) && std::getline(b, lb)) {
+    if (!la.empty() && la[0] != ' ') section = la.substr(0, la.size() - 1);
+    if (la == lb) continue;
+    const std::size_t ka = la.find(": "), kb = lb.find(": ");
+    if (ka == std::string::npos || kb == std::string::npos) continue;
+    differences += "\n  " + section + "." + la.substr(la.find_first_not_of(' '), ka - la.find_first_not_of(' ')) + " was " +
+                   la.substr(ka + 2) + ", now " + lb.substr(kb + 2);
+  }
+  throw InvalidArgumentError("--resume: the configuration differs from the interrupted run's (" + saved_path + "):" +
+                             (differences.empty() ? std::string(" different keys") : differences));
+}
+
+// The checkpoint of a resumed run must be of this dataset: frame count and times agree.
+void CheckCheckpointMatchesDataset(const std::string& path, const LoopDetector& detector, const Dataset& dataset) {
+  const std::size_t n = detector.num_frames();
+  if (n > dataset.size())
+    throw FormatError(path + ": holds " + std::to_string(n) + " frames, the dataset has " + std::to_string(dataset.size()));
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = detector.result(static_cast<FrameId>(i)).timestamp_s;
+    if (t != dataset.frame(i).timestamp_s) {
+      char buffer[160];
+      std::snprintf(buffer, sizeof(buffer), ": frame %zu has time %.6f s there, %.6f s in the dataset", i, t,
+                    dataset.frame(i).timestamp_s);
+      throw FormatError(path + buffer + " (a checkpoint of another sequence)");
+    }
+  }
+}
+
+void SaveCheckpoint(const std::string& out, const LoopDetector& detector, const Dataset& dataset,
+                    const std::vector<DetectionResult>& results) {
+  detector.Save(out + "/checkpoint.ldck");  // first: loops.csv is rebuilt from it on --resume
+  WritePerFrameOutputs(out, dataset, results);
+}
 
 int RunDetector(const RunArgs& args) {
   std::vector<std::string> overrides;
@@ -49,7 +128,16 @@ int RunDetector(const RunArgs& args) {
   if (!args.vocabulary.empty()) overrides.push_back("vocabulary.file=" + args.vocabulary);
   overrides.insert(overrides.end(), args.sets.begin(), args.sets.end());
   const RunConfig config = LoadRunConfig(args.config, overrides);
-  std::filesystem::create_directories(args.out);
+  PrepareOutputFolder(args.out);
+  const std::string checkpoint = args.out + "/checkpoint.ldck";
+  const std::string config_yaml = ConfigToYaml(config);
+  if (args.resume) {
+    if (!std::filesystem::exists(checkpoint))
+      throw IoError(checkpoint + ": no checkpoint to resume from (a run with --checkpoint-every N writes one)");
+    CheckSameConfiguration(args.out + "/config.yaml", config_yaml);
+  }
+  // Written first, so that --resume can check it continues the same configuration.
+  internal::WriteFileAtomically(args.out + "/config.yaml", config_yaml);
   const auto wall_start = std::chrono::steady_clock::now();
 
   const Dataset dataset = Dataset::Open(config.dataset);
@@ -64,31 +152,51 @@ int RunDetector(const RunArgs& args) {
     cached = LoadCachedFeatures(args.cache, feature_key, dataset.size());
     std::cerr << "features: " << (cached ? "from the cache" : "not cached yet") << " (key " << feature_key << ")\n";
   }
-  const std::shared_ptr<const Vocabulary> vocabulary =
-      RunVocabulary(config, dataset, args.out, args.cache, feature_key, cached ? &*cached : nullptr);
+  std::shared_ptr<const Vocabulary> vocabulary;
+  const std::string trained = args.out + "/vocabulary.ldv";
+  if (args.resume && config.vocabulary.file.empty() && std::filesystem::exists(trained)) {
+    // The interrupted run trained it (the checkpoint refuses any other vocabulary).
+    std::cerr << "vocabulary: " << trained << ", trained by the interrupted run\n";
+    vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(trained));
+  } else {
+    vocabulary = RunVocabulary(config, dataset, args.out, args.cache, feature_key, cached ? &*cached : nullptr);
+  }
 
-  LoopDetector detector(vocabulary, config.detector, config.features, dataset.intrinsics());
+  std::optional<LoopDetector> detector;
+  if (args.resume) {
+    detector.emplace(LoopDetector::Load(checkpoint, vocabulary, config.detector, config.features, dataset.intrinsics()));
+    CheckCheckpointMatchesDataset(checkpoint, *detector, dataset);
+    std::cerr << "resume: " << detector->num_frames() << " frames from " << checkpoint << ", continuing at frame "
+              << detector->num_frames() << " of " << dataset.size() << "\n";
+  } else {
+    detector.emplace(vocabulary, config.detector, config.features, dataset.intrinsics());
+  }
+  const std::size_t first = detector->num_frames();
   std::vector<DetectionResult> results;
   results.reserve(dataset.size());
+  for (std::size_t i = 0; i < first; ++i) results.push_back(detector->result(static_cast<FrameId>(i)));
   {
     std::optional<FeaturePipeline> pipeline;
-    if (!cached) pipeline.emplace(dataset, config.features, config.pipelined);
+    if (!cached) pipeline.emplace(dataset, config.features, config.pipelined, first);
     std::vector<Features> to_cache;
     ProgressBar bar("detect", dataset.size());
-    for (std::size_t i = 0; i < dataset.size(); ++i) {
+    for (std::size_t i = first; i < dataset.size(); ++i) {
       FeaturePipeline::Item item;
       if (cached) {
         item.features = (*cached)[i];
       } else {
         item = pipeline->Next(i);
-        if (!args.cache.empty()) to_cache.push_back(item.features);
+        if (!args.cache.empty() && first == 0) to_cache.push_back(item.features);
       }
-      results.push_back(detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms));
+      results.push_back(detector->Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms));
       bar.Update(i + 1);
+      if (args.checkpoint_every > 0 && (i + 1) % static_cast<std::size_t>(args.checkpoint_every) == 0 && i + 1 < dataset.size())
+        SaveCheckpoint(args.out, *detector, dataset, results);
     }
     bar.Finish();
-    if (!args.cache.empty() && !cached) SaveCachedFeatures(args.cache, feature_key, to_cache);
+    if (!args.cache.empty() && !cached && first == 0) SaveCachedFeatures(args.cache, feature_key, to_cache);
   }
+  if (args.checkpoint_every > 0) SaveCheckpoint(args.out, *detector, dataset, results);  // complete: --resume has nothing left
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
 
   RunOutputs outputs = WriteRunOutputs(args.out, config, dataset, results);
@@ -109,6 +217,11 @@ void AddRunCommand(CLI::App& app, Action* action) {
   run->add_option("--set", args->sets, "Overrides any key: --set detector.alpha=0.4 (repeatable)");
   run->add_option("--out", args->out, "Output folder")->required();
   run->add_option("--cache", args->cache, "Cache folder for features and in-sequence vocabularies (reused across runs)");
+  run->add_option("--checkpoint-every", args->checkpoint_every,
+                  "Every N frames save the detector to OUT/checkpoint.ldck and the partial loops.csv (atomically)")
+      ->check(CLI::PositiveNumber);
+  run->add_flag("--resume", args->resume,
+                "Continue an interrupted run from OUT/checkpoint.ldck (same configuration; loops.csv as if never stopped)");
   run->callback([action, args] { *action = [args] { return RunDetector(*args); }; });
 }
 

@@ -29,7 +29,7 @@ std::int64_t DatasetIndex(const Dataset& dataset, std::int64_t position) {
 std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>& results) {
   std::ostringstream csv;
   csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
-         "consistent_entries,matches,features,flow_px,total_ms,has_pose,match_center_x,match_center_y,match_center_z,"
+         "consistent_entries,matches,features,flow_px,has_pose,match_center_x,match_center_y,match_center_z,"
          "rotation_deg\n";
   for (const DetectionResult& r : results) {
     csv << dataset.frame(r.query).index << ',' << Format("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
@@ -37,13 +37,27 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
         << r.verification.num_inliers << ',' << DatasetIndex(dataset, r.candidate) << ',' << Format("%.6g", r.expected_score)
         << ',' << DatasetIndex(dataset, r.island_first) << ',' << DatasetIndex(dataset, r.island_last) << ','
         << r.consistent_entries << ',' << r.verification.num_matches << ',' << r.num_features << ','
-        << Format("%.2f", r.inlier_flow_px) << ',' << Format("%.3f", r.times.total_ms) << ',';
+        << Format("%.2f", r.inlier_flow_px) << ',';
     // Direction of the match camera's centre in the query camera's frame (unit, monocular).
     const GeometricVerificationResult& v = r.verification;
     const Eigen::Vector3d c = v.has_pose ? Eigen::Vector3d(-(v.rotation.transpose() * v.translation)) : Eigen::Vector3d::Zero();
     const double cos_angle = std::clamp((v.rotation.trace() - 1.0) / 2.0, -1.0, 1.0);
     csv << (v.has_pose ? 1 : 0) << ',' << Format("%.4f", c.x()) << ',' << Format("%.4f", c.y()) << ','
         << Format("%.4f", c.z()) << ',' << Format("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << '\n';
+  }
+  return csv.str();
+}
+
+// Per-frame stage times: kept out of loops.csv, so that loops.csv is a function of the input,
+// the configuration and the seeds alone (byte-identical across runs, thread counts, resumes).
+std::string FrameTimesCsv(const Dataset& dataset, const std::vector<DetectionResult>& results) {
+  std::ostringstream csv;
+  csv << "frame,features_ms,transform_ms,query_ms,islands_ms,verification_ms,total_ms\n";
+  for (const DetectionResult& r : results) {
+    const StageTimes& t = r.times;
+    csv << dataset.frame(r.query).index << ',' << Format("%.3f", t.features_ms) << ',' << Format("%.3f", t.transform_ms) << ','
+        << Format("%.3f", t.query_ms) << ',' << Format("%.3f", t.islands_ms) << ',' << Format("%.3f", t.verification_ms) << ','
+        << Format("%.3f", t.total_ms) << '\n';
   }
   return csv.str();
 }
@@ -111,10 +125,15 @@ std::vector<StageSummary> SummariseStages(const std::vector<DetectionResult>& re
   return out;
 }
 
+void WritePerFrameOutputs(const std::string& out_dir, const Dataset& dataset, const std::vector<DetectionResult>& results) {
+  internal::WriteFileAtomically(out_dir + "/loops.csv", LoopsCsv(dataset, results));
+  internal::WriteFileAtomically(out_dir + "/frame_times.csv", FrameTimesCsv(dataset, results));
+}
+
 RunOutputs WriteRunOutputs(const std::string& out_dir, const RunConfig& config, const Dataset& dataset,
                            const std::vector<DetectionResult>& results) {
   RunOutputs outputs;
-  internal::WriteFileAtomically(out_dir + "/loops.csv", LoopsCsv(dataset, results));
+  WritePerFrameOutputs(out_dir, dataset, results);
   internal::WriteFileAtomically(out_dir + "/config.yaml", ConfigToYaml(config));
   outputs.stages = SummariseStages(results);
   internal::WriteFileAtomically(out_dir + "/timing.json", TimingJson(outputs.stages, results.size()));

@@ -1,4 +1,4 @@
-// The files a run writes (loops.csv, metrics.json, timing.json, config.yaml) and its summary.
+// The files a run writes (loops.csv, frame_times.csv, metrics.json, timing.json, config.yaml) and its summary.
 #pragma once
 
 #include <iosfwd>
@@ -34,6 +34,11 @@ std::optional<GroundTruth> BuildGroundTruth(const RunConfig& config, const Datas
 std::vector<std::pair<int, int>> DetectedPairs(const std::vector<DetectionResult>& results);
 
 std::vector<StageSummary> SummariseStages(const std::vector<DetectionResult>& results);
+
+// loops.csv (one row per frame: decision, scores, match; no timing, so that the file is the same
+// for the same input, configuration and seeds) and frame_times.csv (per-frame stage times, ms),
+// atomically. A run with --checkpoint-every writes them with every checkpoint.
+void WritePerFrameOutputs(const std::string& out_dir, const Dataset& dataset, const std::vector<DetectionResult>& results);
 
 // Writes every output file atomically into `out_dir`.
 RunOutputs WriteRunOutputs(const std::string& out_dir, const RunConfig& config, const Dataset& dataset,

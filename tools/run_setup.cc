@@ -7,6 +7,7 @@
 
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/parallel.h"
+#include "loopdetect/errors.h"
 #include "tools/feature_cache.h"
 #include "tools/progress_bar.h"
 
@@ -37,6 +38,8 @@ std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const
   }
   std::size_t total = 0;
   for (const auto& d : descriptors) total += d.size();
+  if (total == 0)  // bad data, not bad arguments: exit 1
+    throw Error("cannot train a vocabulary on " + config.dataset.root + ": its frames have no features (blank images?)");
   ProgressBar bar("vocab k-means", total * static_cast<std::size_t>(config.vocabulary.train.levels));
   auto vocabulary = std::make_shared<Vocabulary>(
       Vocabulary::Train(descriptors, config.vocabulary.train, [&](std::size_t done, std::size_t) { bar.Update(done); }));

@@ -3,7 +3,8 @@
 # Usage: bash tools/setup.sh        (uses sudo when not root)
 set -euo pipefail
 packages=(build-essential cmake pkg-config libopencv-dev libeigen3-dev libceres-dev libyaml-cpp-dev
-          libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev zlib1g-dev)
+          libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev zlib1g-dev
+          clang-14 libclang-rt-14-dev)  # libFuzzer and sanitizer runtimes for tools/fuzz.sh
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

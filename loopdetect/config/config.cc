@@ -252,6 +252,15 @@ std::vector<Binding> MakeBindings() {
   // run
   b.push_back(Bind("run.pipelined", [](RunConfig& c, const std::string& v) { c.pipelined = ParseBool(v); },
                    [](const RunConfig& c) { return std::string(c.pipelined ? "true" : "false"); }));
+  // Threads for training the in-sequence vocabulary and extracting its features (0 = every
+  // core). Like run.pipelined it changes how fast, never what: results do not depend on it.
+  b.push_back(Bind("run.threads",
+                   [](RunConfig& c, const std::string& v) {
+                     const long long n = ParseInteger(v);
+                     if (n < 0 || n > 1024) throw InvalidArgumentError("threads must be in 0..1024 (0 = every core), got " + v);
+                     c.vocabulary.train.num_threads = static_cast<int>(n);
+                   },
+                   [](const RunConfig& c) { return std::to_string(c.vocabulary.train.num_threads); }));
   return b;
 }
 

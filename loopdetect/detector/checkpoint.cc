@@ -95,6 +95,32 @@ DetectionResult GetResult(internal::BinaryReader* in) {
   return r;
 }
 
+// Frame numbers in a result name earlier frames (callers index their frame lists with them), and
+// inliers name features of the two frames: anything else is a corrupt file, not a result.
+void CheckResult(const DetectionResult& r, FrameId f, const std::vector<double>& timestamps,
+                 const std::vector<Features>& frame_features, internal::BinaryReader* in) {
+  const std::string frame = "result of frame " + std::to_string(f);
+  auto earlier = [&](std::int64_t v) { return v >= -1 && v < static_cast<std::int64_t>(f); };
+  if (r.query != f || !(r.timestamp_s == timestamps[f])) in->Fail(frame + ": wrong frame or time");
+  if ((r.status == DetectionStatus::kLoop) != (r.match >= 0) || !earlier(r.match) || !earlier(r.candidate) ||
+      !earlier(r.island_first) || !earlier(r.island_last) || r.island_first > r.island_last ||
+      (r.status == DetectionStatus::kLoop && r.match != r.candidate))
+    in->Fail(frame + ": frame numbers out of range");
+  if (r.num_features != static_cast<int>(frame_features[f].size())) in->Fail(frame + ": feature count differs from the frame's");
+  const GeometricVerificationResult& v = r.verification;
+  const bool skipped = v.num_inliers == -1 && v.inliers.empty();  // verification.method none
+  if ((v.num_inliers != static_cast<int>(v.inliers.size()) && !skipped) || (r.candidate < 0 && !v.inliers.empty()))
+    in->Fail(frame + ": inconsistent inliers");
+  if (r.candidate >= 0) {
+    const std::size_t query_features = frame_features[f].size();
+    const std::size_t match_features = frame_features[static_cast<std::size_t>(r.candidate)].size();
+    for (const FeatureMatch& m : v.inliers)
+      if (m.query_index < 0 || static_cast<std::size_t>(m.query_index) >= query_features || m.match_index < 0 ||
+          static_cast<std::size_t>(m.match_index) >= match_features)
+        in->Fail(frame + ": an inlier names a missing feature");
+  }
+}
+
 }  // namespace
 
 void LoopDetector::Save(const std::string& path) const {
@@ -160,11 +186,18 @@ LoopDetector LoopDetector::Load(const std::string& path, std::shared_ptr<const V
     if (words[i] >= vocabulary->num_words()) in.Fail("previous bag of words names an unknown word");
     d.last_bow.entries.push_back({words[i], weights[i]});
   }
-  d.window.set_state(in.Get<TemporalWindow::State>());
+  // The window drives the next detections (entries are incremented): only a state that
+  // processing can reach is accepted.
+  const auto window = in.Get<TemporalWindow::State>();
+  if (window.entries < 0 || static_cast<std::uint64_t>(window.entries) > frames ||
+      (window.entries > 0 && (window.last_query >= frames || window.last_first > window.last_last || window.last_last >= frames)))
+    in.Fail("invalid temporal window state");
+  d.window.set_state(window);
   const auto results = in.Get<std::uint64_t>();
   if (results != frames) in.Fail("result count differs from the frame count");
   for (std::uint64_t f = 0; f < results; ++f) {
     d.results.push_back(GetResult(&in));
+    CheckResult(d.results.back(), static_cast<FrameId>(f), d.timestamps, d.frame_features, &in);
     d.num_loops += d.results.back().status == DetectionStatus::kLoop;
   }
   d.num_postings = d.database.num_postings();

@@ -1,0 +1,418 @@
+// The tool under failure: interrupted runs resumed from a checkpoint, determinism, and bad input
+// (images, poses, times, configs, vocabularies, output folders, a full disk), each with the exact
+// exit code and message, and with nothing that was saved before lost.
+#include <signal.h>
+#include <sys/mount.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "test/cli_util.h"
+#include "test/fixture_util.h"
+#include "test/test_util.h"
+
+namespace loopdetect {
+namespace {
+
+namespace fs = std::filesystem;
+using test::CountLines;
+using test::Outcome;
+using test::RunCli;
+using test::Slurp;
+
+const std::string kSource = LOOPDETECT_SOURCE_DIR;
+const std::string kDemo = kSource + "/data/kitti_demo";
+
+bool Has(const Outcome& o, const std::string& part) { return o.output.find(part) != std::string::npos; }
+
+std::string Lines(const std::string& path, int count) {
+  std::ifstream in(path);
+  std::string line, out;
+  for (int i = 0; i < count && std::getline(in, line); ++i) out += line + "\n";
+  return out;
+}
+
+// A KITTI-layout copy of the first `frames` demo frames under `dir`/kitti (sequence 00), each
+// image passed through `image` (which may change it) before it is written. Returns the root.
+// Called again with more frames, it extends the sequence.
+std::string MakeKitti(const test::TempDir& dir, int frames, const std::function<void(int, cv::Mat*)>& image = {}) {
+  const std::string root = dir.file("kitti");
+  const std::string seq = root + "/sequences/00";
+  fs::create_directories(seq + "/image_0");
+  fs::create_directories(root + "/poses");
+  fs::copy_file(kDemo + "/sequences/00/calib.txt", seq + "/calib.txt", fs::copy_options::overwrite_existing);
+  test::WriteText(seq + "/times.txt", Lines(kDemo + "/sequences/00/times.txt", frames));
+  test::WriteText(root + "/poses/00.txt", Lines(kDemo + "/poses/00.txt", frames));
+  for (int k = 0; k < frames; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "/%06d.png", k);
+    if (!image) {
+      fs::copy_file(kDemo + "/sequences/00/image_0" + name, seq + "/image_0" + name, fs::copy_options::overwrite_existing);
+      continue;
+    }
+    cv::Mat m = cv::imread(kDemo + "/sequences/00/image_0" + name, cv::IMREAD_GRAYSCALE);
+    image(k, &m);
+    cv::imwrite(seq + "/image_0" + name, m);
+  }
+  return root;
+}
+
+std::string ImagePath(const std::string& root, int k) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.png", k);
+  return root + "/sequences/00/image_0/" + name;
+}
+
+// A config for a small KITTI copy: vocabulary trained on every frame, k = 6, L = 3.
+std::string SmallConfig(const test::TempDir& dir, const std::string& root, const std::string& extra = "") {
+  const std::string path = dir.file("small.yaml");
+  test::WriteText(path, "dataset:\n  type: kitti\n  root: " + root + "\n  sequence: \"00\"\nvocabulary:\n  k: 6\n  levels: 3\n"
+                        "  train_step: 1\n" + extra);
+  return path;
+}
+
+std::string DemoRun(const std::string& out, const std::string& more = "") {
+  return "run --config " + kSource + "/config/sample.yaml --out " + out + " " + more;
+}
+
+// --- persistence ---------------------------------------------------------------------------
+
+TEST(CliCheckpoint, KilledRunResumedFromItsCheckpointWritesTheUninterruptedLoopsCsv) {
+  test::TempDir dir;
+  const Outcome reference = RunCli(DemoRun(dir.file("reference")));
+  ASSERT_EQ(reference.exit_code, 0) << reference.output;
+
+  // Start, wait for the checkpoint at frame 50 and the one at 100 (their loops.csv has 101
+  // lines), then kill -9 while frames after 100 are processed.
+  const std::string out = dir.file("interrupted");
+  const pid_t pid = test::SpawnCli({"run", "--config", kSource + "/config/sample.yaml", "--out", out, "--checkpoint-every", "50"},
+                                   dir.file("interrupted.log"));
+  ASSERT_GT(pid, 0);
+  bool seen_first = false;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (fs::exists(out + "/checkpoint.ldck")) seen_first = true;
+    if (seen_first && CountLines(Slurp(out + "/loops.csv")) >= 101) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it was killed: " << Slurp(dir.file("interrupted.log"));
+  EXPECT_TRUE(seen_first);
+  const std::size_t saved_rows = CountLines(Slurp(out + "/loops.csv")) - 1;
+  EXPECT_GE(saved_rows, 100u);
+  EXPECT_LT(saved_rows, 413u);
+  EXPECT_FALSE(fs::exists(out + "/metrics.json"));  // the run never finished
+
+  const Outcome resumed = RunCli(DemoRun(out, "--checkpoint-every 50 --resume"));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_TRUE(Has(resumed, "resume: " + std::to_string(saved_rows) + " frames from " + out + "/checkpoint.ldck"))
+      << resumed.output;
+  EXPECT_TRUE(Has(resumed, "trained by the interrupted run")) << resumed.output;
+  const std::string expected = Slurp(dir.file("reference/loops.csv"));
+  ASSERT_EQ(CountLines(expected), 414u);
+  EXPECT_EQ(Slurp(out + "/loops.csv"), expected);
+  EXPECT_EQ(Slurp(out + "/metrics.json"), Slurp(dir.file("reference/metrics.json")));
+  EXPECT_EQ(CountLines(Slurp(out + "/frame_times.csv")), 414u);
+
+  // A resumed finished run has nothing left to do and writes the same again.
+  const Outcome again = RunCli(DemoRun(out, "--resume"));
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_TRUE(Has(again, "continuing at frame 413 of 413")) << again.output;
+  EXPECT_EQ(Slurp(out + "/loops.csv"), expected);
+}
+
+TEST(CliCheckpoint, ResumeRefusesAnotherConfigurationAMissingCheckpointAndAnotherVocabulary) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 24);
+  const std::string config = SmallConfig(dir, root);
+  const std::string out = dir.file("out");
+  Outcome o = RunCli("run --config " + config + " --out " + out + " --resume");
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + out + "/checkpoint.ldck: no checkpoint to resume from")) << o.output;
+
+  ASSERT_EQ(RunCli("run --config " + config + " --out " + out + " --checkpoint-every 10").exit_code, 0);
+  const std::string checkpoint = Slurp(out + "/checkpoint.ldck");
+  o = RunCli("run --config " + config + " --out " + out + " --resume --set detector.alpha=0.4");
+  EXPECT_EQ(o.exit_code, 2) << o.output;
+  EXPECT_TRUE(Has(o, "--resume: the configuration differs from the interrupted run's (" + out + "/config.yaml)")) << o.output;
+  EXPECT_TRUE(Has(o, "detector.alpha was 0.29999999999999999, now 0.40000000000000002")) << o.output;
+  // run.* keys say how to run, not what: they may change.
+  o = RunCli("run --config " + config + " --out " + out + " --resume --set run.pipelined=false --set run.threads=1");
+  EXPECT_EQ(o.exit_code, 0) << o.output;
+
+  // The vocabulary the interrupted run trained, replaced by another one: the checkpoint refuses it.
+  ASSERT_EQ(RunCli("vocab train --images " + root + "/sequences/00/image_0 --k 4 --levels 3 --out " + out + "/vocabulary.ldv").exit_code, 0);
+  o = RunCli("run --config " + config + " --out " + out + " --resume");
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, out + "/checkpoint.ldck: database built with another vocabulary")) << o.output;
+  EXPECT_EQ(Slurp(out + "/checkpoint.ldck"), checkpoint);  // a refused resume changes nothing
+}
+
+// Disk full while a checkpoint is saved (simulated with a file-size limit, so that the write
+// fails with EFBIG as it would with ENOSPC): the run fails with exit 1 and the message, and the
+// previous checkpoint stays as it was, byte for byte. The sequence grows between the two runs
+// (as a live recording does): the resumed run continues where the checkpoint ends.
+TEST(CliCheckpoint, AFailedCheckpointSaveLeavesThePreviousCheckpointIntact) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 20);
+  ASSERT_EQ(RunCli("vocab train --images " + root + "/sequences/00/image_0 --k 6 --levels 3 --out " + dir.file("v.ldv")).exit_code, 0);
+  const std::string config = SmallConfig(dir, root, "  file: " + dir.file("v.ldv") + "\n");
+  const std::string out = dir.file("out");
+  Outcome o = RunCli("run --config " + config + " --out " + out + " --checkpoint-every 20");
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const std::string before = Slurp(out + "/checkpoint.ldck");
+  const std::string loops_before = Slurp(out + "/loops.csv");
+  ASSERT_GT(before.size(), 100000u);
+
+  MakeKitti(dir, 60);
+  // The checkpoint at frame 40 is about twice the one at 20: over the limit (/bin/sh's ulimit -f
+  // counts 512-byte blocks; SIGXFSZ ignored, the write fails with EFBIG instead).
+  const std::string limit_blocks = std::to_string(before.size() * 3 / 2 / 512);
+  o = RunCli("run --config " + config + " --out " + out + " --checkpoint-every 20 --resume",
+             "trap '' XFSZ; ulimit -f " + limit_blocks + ";");
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "resume: 20 frames from " + out + "/checkpoint.ldck, continuing at frame 20 of 60")) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + out + "/checkpoint.ldck: write failed: File too large")) << o.output;
+  EXPECT_EQ(Slurp(out + "/checkpoint.ldck"), before);
+  EXPECT_EQ(Slurp(out + "/loops.csv"), loops_before);
+  for (const auto& entry : fs::directory_iterator(out))
+    EXPECT_EQ(entry.path().filename().string().find(".tmp."), std::string::npos) << entry.path();
+
+  // With room again, the same resume completes from the kept checkpoint.
+  o = RunCli("run --config " + config + " --out " + out + " --checkpoint-every 20 --resume");
+  EXPECT_EQ(o.exit_code, 0) << o.output;
+  EXPECT_EQ(CountLines(Slurp(out + "/loops.csv")), 61u);
+}
+
+// --- determinism ---------------------------------------------------------------------------
+
+TEST(CliDeterminism, LoopsCsvIsByteIdenticalAcrossRunsPipeliningAndThreadCounts) {
+  test::TempDir dir;
+  const Outcome a = RunCli(DemoRun(dir.file("a"), "--set run.threads=2"));
+  const Outcome b = RunCli(DemoRun(dir.file("b"), "--set run.threads=2"));
+  const Outcome c = RunCli(DemoRun(dir.file("c"), "--set run.pipelined=false --set run.threads=1"));
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  ASSERT_EQ(b.exit_code, 0) << b.output;
+  ASSERT_EQ(c.exit_code, 0) << c.output;
+  const std::string loops = Slurp(dir.file("a/loops.csv"));
+  EXPECT_EQ(CountLines(loops), 414u);
+  EXPECT_NE(loops.find(",loop,"), std::string::npos);  // there is something to agree on
+  EXPECT_EQ(Slurp(dir.file("b/loops.csv")), loops);
+  EXPECT_EQ(Slurp(dir.file("c/loops.csv")), loops);
+  EXPECT_EQ(Slurp(dir.file("b/vocabulary.ldv")), Slurp(dir.file("a/vocabulary.ldv")));
+  EXPECT_EQ(Slurp(dir.file("c/vocabulary.ldv")), Slurp(dir.file("a/vocabulary.ldv")));
+  EXPECT_EQ(Slurp(dir.file("c/metrics.json")), Slurp(dir.file("a/metrics.json")));
+  // The timing lives in frame_times.csv, not in loops.csv.
+  EXPECT_EQ(loops.substr(0, loops.find('\n')).find("_ms"), std::string::npos);
+  EXPECT_EQ(Slurp(dir.file("a/frame_times.csv")).rfind("frame,features_ms,transform_ms,query_ms,islands_ms,verification_ms,total_ms\n", 0), 0u);
+}
+
+// --- images --------------------------------------------------------------------------------
+
+TEST(CliBadImages, AMissingEmptyCorruptOrTruncatedImageFailsTheRunNamingIt) {
+  struct Case {
+    std::string name;
+    std::function<void(const std::string&)> damage;  // given the image path
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {"missing", [](const std::string& p) { fs::remove(p); }, ": missing image (dataset frame 7)"},
+      {"empty", [](const std::string& p) { test::WriteText(p, ""); }, ": empty image file (dataset frame 7)"},
+      {"corrupt", [](const std::string& p) { test::WriteText(p, "GIF89a but not really an image"); },
+       ": not a decodable image (unknown or corrupt header) (dataset frame 7)"},
+      {"truncated", [](const std::string& p) { const std::string png = Slurp(p); test::WriteText(p, png.substr(0, png.size() / 3)); },
+       ": cannot decode image (frame 7)"},
+  };
+  for (const Case& c : cases) {
+    test::TempDir dir;
+    const std::string root = MakeKitti(dir, 16);
+    c.damage(ImagePath(root, 7));
+    const Outcome o = RunCli("run --config " + SmallConfig(dir, root) + " --out " + dir.file("out"));
+    EXPECT_EQ(o.exit_code, 1) << c.name << ": " << o.output;
+    EXPECT_TRUE(Has(o, "error: " + ImagePath(root, 7) + c.message)) << c.name << ": " << o.output;
+    // Skipped instead when asked to (a truncated file has a valid header: found only when decoded).
+    if (c.name != "truncated") {
+      const Outcome skipped =
+          RunCli("run --config " + SmallConfig(dir, root, "") + " --set dataset.skip_unreadable_frames=true --out " + dir.file("skip"));
+      EXPECT_EQ(skipped.exit_code, 0) << c.name << ": " << skipped.output;
+      EXPECT_TRUE(Has(skipped, "warning: " + ImagePath(root, 7))) << skipped.output;
+      EXPECT_EQ(CountLines(Slurp(dir.file("skip/loops.csv"))), 16u);  // header + 15 frames
+    }
+  }
+}
+
+TEST(CliBadImages, SixteenBitColourMixedSizeAndBlankImagesAreProcessed) {
+  struct Case {
+    std::string name;
+    std::function<void(int, cv::Mat*)> image;
+  };
+  const std::vector<Case> cases = {
+      {"16-bit", [](int, cv::Mat* m) { m->convertTo(*m, CV_16U, 257.0); }},
+      {"colour", [](int, cv::Mat* m) { cv::cvtColor(*m, *m, cv::COLOR_GRAY2BGR); }},
+      // Sizes change along the sequence: every frame is processed at its own size (keypoints in
+      // its own pixels); verification compares keypoints, never sizes.
+      {"changing size", [](int k, cv::Mat* m) { if (k % 3 == 1) cv::resize(*m, *m, cv::Size(), 0.75, 0.75); else if (k % 3 == 2) cv::resize(*m, *m, cv::Size(), 1.5, 1.2); }},
+      // No corner at all: zero keypoints, processed as frames without features.
+      {"blank", [](int k, cv::Mat* m) { if (k % 4 == 2) m->setTo(cv::Scalar(128)); }},
+  };
+  for (const Case& c : cases) {
+    test::TempDir dir;
+    const std::string root = MakeKitti(dir, 24, c.image);
+    const Outcome o = RunCli("run --config " + SmallConfig(dir, root) + " --out " + dir.file("out"));
+    ASSERT_EQ(o.exit_code, 0) << c.name << ": " << o.output;
+    const std::string loops = Slurp(dir.file("out/loops.csv"));
+    EXPECT_EQ(CountLines(loops), 25u) << c.name;
+    // Column 14 (features) of frame 2: blank frames have none, the others have some.
+    std::istringstream rows(loops);
+    std::string row;
+    std::getline(rows, row);
+    for (int k = 0; k < 3; ++k) std::getline(rows, row);
+    std::vector<std::string> fields;
+    std::istringstream split(row);
+    for (std::string f; std::getline(split, f, ',');) fields.push_back(f);
+    ASSERT_GT(fields.size(), 13u);
+    if (c.name == "blank") {
+      EXPECT_EQ(fields[13], "0") << row;
+    } else {
+      EXPECT_GT(std::stoi(fields[13]), 100) << c.name << ": " << row;
+    }
+  }
+}
+
+TEST(CliBadImages, ASequenceWithoutAnyFeatureCannotTrainAVocabulary) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 6, [](int, cv::Mat* m) { m->setTo(cv::Scalar(0)); });
+  const Outcome o = RunCli("run --config " + SmallConfig(dir, root) + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: cannot train a vocabulary on " + root + ": its frames have no features (blank images?)")) << o.output;
+}
+
+// --- poses, times, configs, vocabularies -----------------------------------------------------
+
+TEST(CliBadData, ShortPosesNanPositionsAndNonMonotonicTimesNameFileAndLine) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 16);
+  const std::string config = SmallConfig(dir, root);
+  const std::string poses = root + "/poses/00.txt";
+  const std::string times = root + "/sequences/00/times.txt";
+  const std::string good_poses = Slurp(poses), good_times = Slurp(times);
+
+  test::WriteText(poses, Lines(kDemo + "/poses/00.txt", 10));
+  Outcome o = RunCli("run --config " + config + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + poses + ": 10 poses for 16 frames")) << o.output;
+
+  // Line 4's x translation (4th number) NaN.
+  std::istringstream in(good_poses);
+  std::string nan, line;
+  for (int k = 1; std::getline(in, line); ++k) {
+    if (k == 4) {
+      std::istringstream fields(line);
+      std::string f, rebuilt;
+      for (int i = 0; fields >> f; ++i) rebuilt += (i ? " " : "") + (i == 3 ? std::string("nan") : f);
+      line = rebuilt;
+    }
+    nan += line + "\n";
+  }
+  test::WriteText(poses, nan);
+  o = RunCli("run --config " + config + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + poses + ":4: pose entry is nan")) << o.output;
+  test::WriteText(poses, good_poses);
+
+  std::string decreasing = good_times;
+  decreasing.replace(decreasing.find("1.140497e+00"), 12, "9.140497e+00");
+  test::WriteText(times, decreasing);
+  o = RunCli("run --config " + config + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + times + ":3: time")) << o.output;
+  EXPECT_TRUE(Has(o, "times must increase")) << o.output;
+}
+
+TEST(CliBadData, EveryConfigProblemIsListedAtOnce) {
+  test::TempDir dir;
+  test::WriteText(dir.file("bad.yaml"),
+                  "detector:\n  alpha: high\n  no_such_key: 1\n  k: -2\nverification:\n  ratio: 7\nfeatures:\n  num_features: [1, 2]\n");
+  const Outcome o = RunCli("run --config " + dir.file("bad.yaml") + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  for (const char* part : {"configuration errors", "line 2: detector.alpha: expected a finite number, got 'high'",
+                           "line 3: detector.no_such_key: unknown key", "line 8: features.num_features: expected a single value, not a list",
+                           "detector: k must be >= 0", "verification:", "ratio"})
+    EXPECT_TRUE(Has(o, part)) << part << "\n" << o.output;
+  EXPECT_FALSE(fs::exists(dir.file("out/loops.csv")));
+}
+
+TEST(CliBadData, AVocabularyOfAnotherDescriptorTypeOrSizeIsAFormatError) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 8);
+  const std::string config = SmallConfig(dir, root);
+  // ORBvoc text with 16 float values per node (a SURF-like vocabulary), DBoW2 with 64-byte strings.
+  test::WriteText(dir.file("float.txt"), "2 1 0 0\n0 1 0.5 0.25 0.125 0.5 0.25 0.125 0.5 0.25 0.125 0.5 0.25 0.125 0.5 0.25 0.125 0.5 1\n");
+  Outcome o = RunCli("run --config " + config + " --vocab " + dir.file("float.txt") + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + dir.file("float.txt") + ":2: ORBvoc text: descriptor byte 0 '0.5' is not a non-negative integer in 0..255 "
+                  "(the file must hold 256-bit binary descriptors such as ORB: 32 byte values per node)")) << o.output;
+  std::string bytes64;
+  for (int i = 0; i < 64; ++i) bytes64 += "7 ";
+  test::WriteText(dir.file("d64.yml"), "%YAML:1.0\n---\nvocabulary:\n   k: 2\n   L: 1\n   scoringType: 0\n   weightingType: 0\n   nodes:\n"
+                  "      - { nodeId:1, parentId:0, weight:1., descriptor:\"" + bytes64 + "\" }\n   words:\n      - { wordId:0, nodeId:1 }\n");
+  o = RunCli("run --config " + config + " --vocab " + dir.file("d64.yml") + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + dir.file("d64.yml") + ": DBoW2 vocabulary: vocabulary.nodes[0]: descriptor has more than 32 byte values")) << o.output;
+  // Our own format, with another descriptor type in its header (byte 12: type 2, byte 16: 61 bytes).
+  ASSERT_EQ(RunCli("vocab train --images " + root + "/sequences/00/image_0 --k 4 --levels 2 --out " + dir.file("v.ldv")).exit_code, 0);
+  std::string ldv = Slurp(dir.file("v.ldv"));
+  ldv[12] = 2;
+  ldv[16] = 61;
+  test::WriteText(dir.file("v.ldv"), ldv);
+  o = RunCli("run --config " + config + " --vocab " + dir.file("v.ldv") + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + dir.file("v.ldv") + ": vocabulary of descriptor type 2 with 61-byte descriptors; expected 256-bit binary (32 bytes)"))
+      << o.output;
+}
+
+// --- output folder -------------------------------------------------------------------------
+
+TEST(CliOutput, AnUnwritableOutputFolderFailsAtOnceWithTheReason) {
+  test::TempDir dir;
+  test::WriteText(dir.file("a_file"), "x");
+  // Under a regular file (root can write anywhere else, so permissions would not do).
+  Outcome o = RunCli(DemoRun(dir.file("a_file/sub")));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + dir.file("a_file/sub") + ": cannot create the output folder: Not a directory")) << o.output;
+  EXPECT_FALSE(Has(o, "dataset:")) << "failed only after opening the dataset: " << o.output;
+  o = RunCli(DemoRun("/proc/loopdetect_out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: /proc/loopdetect_out: cannot create the output folder: No such file or directory")) << o.output;
+  o = RunCli(DemoRun(dir.file("a_file")));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + dir.file("a_file") + ": cannot create the output folder")) << o.output;
+}
+
+// A read-only file system (a real one: root ignores permission bits) refuses the probe file.
+TEST(CliOutput, AReadOnlyFileSystemIsRefusedBeforeAnyWork) {
+  test::TempDir dir;
+  const std::string mnt = dir.file("ro");
+  fs::create_directories(mnt);
+  if (::mount("tmpfs", mnt.c_str(), "tmpfs", MS_RDONLY, "size=64k") != 0) GTEST_SKIP() << "cannot mount a tmpfs here";
+  const Outcome o = RunCli(DemoRun(mnt));
+  ::umount(mnt.c_str());
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + mnt + ": cannot write into the output folder: Read-only file system")) << o.output;
+}
+
+}  // namespace
+}  // namespace loopdetect

@@ -1,0 +1,137 @@
+// loopdetect bench soak: pushes a synthetic drive (tools/synthetic_drive.h: landmark features
+// along a route that revisits earlier stretches, so that there are loops) through
+// LoopDetector::Process and reports, every --report-every frames, the resident memory, its
+// growth per frame and per database posting, and the per-frame query time; then the query time
+// at 10k / 25k / 50k frames and the bytes per posting overall. Not a test: numbers to read.
+#include "tools/bench_soak.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <vector>
+
+#include "loopdetect/loop_detector.h"
+#include "loopdetect/vocabulary/vocabulary_access.h"
+#include "tools/synthetic_drive.h"
+
+namespace loopdetect::cli {
+namespace {
+
+struct SoakArgs {
+  int frames = 50000;
+  int features = 200;
+  int report_every = 5000;
+  int levels = 5;
+  int revisit_every = 1000;
+  std::uint64_t seed = 1;
+};
+
+// Resident set size of this process, bytes (/proc/self/statm).
+std::size_t ResidentBytes() {
+  std::ifstream statm("/proc/self/statm");
+  std::size_t size = 0, resident = 0;
+  statm >> size >> resident;
+  return resident * static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+int RunSoak(const SoakArgs& args) {
+  std::cerr << "soak: synthetic k=10, L=" << args.levels << " vocabulary, " << args.frames << " frames of " << args.features
+            << " features, a revisit every " << args.revisit_every << " frames\n";
+  auto vocabulary = std::make_shared<const Vocabulary>(internal::MakeSyntheticVocabulary(10, args.levels, args.seed));
+  SyntheticDriveOptions drive_options;
+  drive_options.features_per_frame = args.features;
+  drive_options.landmarks_per_frame = std::max(1, args.features / 10);
+  drive_options.revisit_every = args.revisit_every;
+  drive_options.seed = args.seed;
+  const SyntheticDrive drive(*vocabulary, drive_options);
+  LoopDetectorOptions options;
+  options.direct_index_levels_up = std::min(2, args.levels - 1);
+  LoopDetector detector(vocabulary, options);
+
+  const std::size_t rss_start = ResidentBytes();
+  std::size_t rss_last = rss_start, postings_last = 0;
+  std::vector<double> query_ms, total_ms;  // of the frames since the last report
+  std::vector<std::pair<int, double>> marks;  // (frames, median query ms over the 1000 frames before)
+  const std::vector<int> mark_frames = {10000, 25000, 50000};
+  std::vector<double> recent_query;  // last 1000 frames
+  std::size_t revisit_frames = 0, revisit_loops = 0, false_loops = 0;
+  std::printf("%8s %11s %9s %14s %14s %10s %10s %7s\n", "frames", "postings", "RSS MiB", "RSS B/frame", "RSS B/posting",
+              "query ms", "frame ms", "loops");
+  for (int i = 0; i < args.frames; ++i) {
+    const auto frame = static_cast<std::size_t>(i);
+    const auto start = std::chrono::steady_clock::now();
+    const DetectionResult r = detector.Process(drive.Frame(frame), drive.Timestamp(frame));
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    query_ms.push_back(r.times.query_ms);
+    total_ms.push_back(ms);
+    recent_query.push_back(r.times.query_ms);
+    if (recent_query.size() > 1000) recent_query.erase(recent_query.begin());
+    if (drive.IsRevisit(frame)) {
+      ++revisit_frames;
+      revisit_loops += r.status == DetectionStatus::kLoop;
+    } else if (r.status == DetectionStatus::kLoop) {
+      ++false_loops;
+    }
+    const int done = i + 1;
+    if (std::find(mark_frames.begin(), mark_frames.end(), done) != mark_frames.end()) marks.emplace_back(done, Median(recent_query));
+    if (done % args.report_every == 0 || done == args.frames) {
+      const DetectorStats s = detector.stats();
+      const std::size_t rss = ResidentBytes();
+      const double frames_since = static_cast<double>(query_ms.size());
+      const double growth = static_cast<double>(rss) - static_cast<double>(rss_last);
+      const double postings_since = static_cast<double>(s.postings - postings_last);
+      std::printf("%8d %11zu %9.1f %14.0f %14.1f %10.3f %10.3f %7zu\n", done, s.postings, static_cast<double>(rss) / 1048576.0,
+                  growth / frames_since, postings_since > 0 ? growth / postings_since : 0.0, Median(query_ms), Median(total_ms),
+                  s.loops);
+      std::fflush(stdout);
+      rss_last = rss;
+      postings_last = s.postings;
+      query_ms.clear();
+      total_ms.clear();
+    }
+  }
+  const DetectorStats s = detector.stats();
+  const double grown = static_cast<double>(ResidentBytes()) - static_cast<double>(rss_start);
+  std::printf("\nquery time (median of the 1000 frames before):");
+  for (const auto& [frames, ms] : marks) std::printf("  %dk frames %.3f ms", frames / 1000, ms);
+  std::printf("\nmemory: %.1f MiB grown over %zu frames = %.0f B/frame, %.1f B/posting (%zu postings, %.1f per frame)\n",
+              grown / 1048576.0, s.frames, grown / static_cast<double>(s.frames), grown / static_cast<double>(std::max<std::size_t>(1, s.postings)),
+              s.postings, static_cast<double>(s.postings) / static_cast<double>(s.frames));
+  // What the data structures hold per feature (= per posting: every feature adds one posting
+  // unless two features of a frame share a word): the feature (keypoint + descriptor) for
+  // verification, the posting (frame, weight), the frame's word list, its direct-index entry.
+  const double per_feature = static_cast<double>(sizeof(Keypoint) + sizeof(Descriptor256) + sizeof(FrameId) + sizeof(float) +
+                                                 sizeof(WordId) + sizeof(std::uint32_t));
+  std::printf("expected from the data structures: %.0f B per feature (keypoint %zu + descriptor %zu + posting %zu + word %zu + "
+              "direct index %zu) + vector slack\n",
+              per_feature, sizeof(Keypoint), sizeof(Descriptor256), sizeof(FrameId) + sizeof(float), sizeof(WordId), sizeof(std::uint32_t));
+  std::printf("loops: %zu of %zu revisit frames detected, %zu detections outside revisits\n", revisit_loops, revisit_frames, false_loops);
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddSoakBench(CLI::App* bench, Action* action) {
+  auto args = std::make_shared<SoakArgs>();
+  CLI::App* soak = bench->add_subcommand("soak", "Long synthetic drive through the detector: memory and query time as the database grows");
+  soak->add_option("--frames", args->frames, "Frames to process")->capture_default_str()->check(CLI::PositiveNumber);
+  soak->add_option("--features", args->features, "Features per frame")->capture_default_str()->check(CLI::Range(10, 2000));
+  soak->add_option("--report-every", args->report_every, "Print a line every N frames")->capture_default_str()->check(CLI::PositiveNumber);
+  soak->add_option("--levels", args->levels, "Depth of the k=10 synthetic vocabulary")->capture_default_str()->check(CLI::Range(2, 6));
+  soak->add_option("--revisit-every", args->revisit_every, "Frames between revisits of an earlier stretch")->capture_default_str()->check(CLI::Range(100, 1000000));
+  soak->add_option("--seed", args->seed, "Seed of the vocabulary and the drive")->capture_default_str();
+  soak->callback([action, args] { *action = [args] { return RunSoak(*args); }; });
+}
+
+}  // namespace loopdetect::cli

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Sanitizer runs (gcc):
+#  1. build-asan/: everything built with -fsanitize=address,undefined (any UB aborts); the whole
+#     ctest suite, then `loopdetect bench soak` on a small count, whose exit LeakSanitizer checks.
+#  2. build-tsan/: the library and the tests with -fsanitize=thread; the thread-safety tests.
+#   bash tools/sanitize.sh
+# Environment: SANITIZE_ONLY=address|thread runs one of the two; ASAN_CTEST_ARGS adds ctest
+# arguments (e.g. "-E Cli" to leave the CLI tests out); TSAN_FILTER replaces the gtest filter of
+# the TSan run. Exits non-zero on any sanitizer report or test failure.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+only="${SANITIZE_ONLY:-}"
+export LOOPDETECT_NO_PROGRESS=1
+
+# Every report is fatal; LeakSanitizer ignores what the suppressions file lists (third-party
+# one-time allocations), nothing of ours.
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:check_initialization_order=1:strict_init_order=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+export LSAN_OPTIONS="suppressions=$PWD/tools/lsan.supp:print_suppressions=0"
+export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tools/tsan.supp"
+
+step() { echo "sanitize: $* ($(date +%T))" >&2; }
+
+if [ -z "$only" ] || [ "$only" = address ]; then
+  start=$(date +%s)
+  step "ASan + UBSan build in build-asan/"
+  cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLOOPDETECT_SANITIZE=address >/dev/null
+  cmake --build build-asan -j2 >/dev/null
+  step "ASan + UBSan: ctest (built in $(($(date +%s) - start)) s)"
+  # shellcheck disable=SC2086
+  ctest --test-dir build-asan --output-on-failure -j2 ${ASAN_CTEST_ARGS:-}
+  step "ASan + LeakSanitizer: bench soak, 3000 frames"
+  build-asan/loopdetect bench soak --frames 3000 --report-every 1000 >build-asan/soak.log
+  tail -3 build-asan/soak.log
+  step "ASan + UBSan: clean ($(($(date +%s) - start)) s)"
+fi
+
+if [ -z "$only" ] || [ "$only" = thread ]; then
+  start=$(date +%s)
+  step "TSan build in build-tsan/"
+  cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLOOPDETECT_SANITIZE=thread -DLOOPDETECT_BUILD_TOOLS=OFF >/dev/null
+  cmake --build build-tsan -j2 --target loopdetect_tests >/dev/null
+  # The tests where threads share a detector, a verifier or a dataset; the rest are
+  # single-threaded (or only use threads inside one call whose results the tests compare).
+  filter="${TSAN_FILTER:-LoopDetector.ResultsCanBeReadFromAnotherThreadWhileFramesAreAdded:LoopDetectorThreads.*:GeometricVerification.ResultsDoNotDependOnOtherThreads:VocabularyTraining.ResultDoesNotDependOnTheThreadCount}"
+  step "TSan: $filter (built in $(($(date +%s) - start)) s)"
+  build-tsan/loopdetect_tests --gtest_filter="$filter"
+  step "TSan: clean ($(($(date +%s) - start)) s)"
+fi
