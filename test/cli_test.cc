@@ -1,6 +1,4 @@
 // The loopdetect tool as a user runs it: exit codes, messages and output files.
-#include <sys/wait.h>
-
 #include <cstdio>
 #include <algorithm>
 #include <fstream>
@@ -14,9 +12,9 @@
 namespace loopdetect {
 namespace {
 
+using test::Outcome;
 using test::RunCli;
 using test::Slurp;
-using Outcome = test::CliOutcome;
 
 const std::string kSource = LOOPDETECT_SOURCE_DIR;
 
