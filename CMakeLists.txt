@@ -92,19 +92,29 @@ endif()
 if(LOOPDETECT_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
+  function(loopdetect_test_executable name)
+    add_executable(${name} ${ARGN})
+    target_link_libraries(${name} PRIVATE loopdetect GTest::gtest GTest::gtest_main Threads::Threads)
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+    target_compile_options(${name} PRIVATE ${LOOPDETECT_WARNINGS})
+    target_compile_definitions(${name} PRIVATE
+      LOOPDETECT_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/test/data"
+      LOOPDETECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    if(TARGET loopdetect_cli)
+      add_dependencies(${name} loopdetect_cli)  # the CLI tests run the built tool
+      target_compile_definitions(${name} PRIVATE LOOPDETECT_CLI_PATH="$<TARGET_FILE:loopdetect_cli>")
+    else()  # LOOPDETECT_BUILD_TOOLS=OFF: the CLI tests fail, run the others
+      target_compile_definitions(${name} PRIVATE LOOPDETECT_CLI_PATH="loopdetect-not-built")
+    endif()
+  endfunction()
   file(GLOB LOOPDETECT_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/*_test.cc)
-  add_executable(loopdetect_tests ${LOOPDETECT_TEST_SOURCES})
-  target_link_libraries(loopdetect_tests PRIVATE loopdetect GTest::gtest GTest::gtest_main Threads::Threads)
-  target_include_directories(loopdetect_tests PRIVATE ${PROJECT_SOURCE_DIR})
-  target_compile_options(loopdetect_tests PRIVATE ${LOOPDETECT_WARNINGS})
-  target_compile_definitions(loopdetect_tests PRIVATE
-    LOOPDETECT_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/test/data"
-    LOOPDETECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  if(TARGET loopdetect_cli)
-    add_dependencies(loopdetect_tests loopdetect_cli)  # the CLI tests run the built tool
-    target_compile_definitions(loopdetect_tests PRIVATE LOOPDETECT_CLI_PATH="$<TARGET_FILE:loopdetect_cli>")
-  else()  # LOOPDETECT_BUILD_TOOLS=OFF (e.g. the TSan build): the CLI tests fail, run the others
-    target_compile_definitions(loopdetect_tests PRIVATE LOOPDETECT_CLI_PATH="loopdetect-not-built")
+  loopdetect_test_executable(loopdetect_tests ${LOOPDETECT_TEST_SOURCES})
+  if(LOOPDETECT_SANITIZE STREQUAL "thread")
+    # What the TSan run of tools/sanitize.sh needs: the tests where threads share a detector, a
+    # verifier or a trainer (a third of the suite's compile time).
+    loopdetect_test_executable(loopdetect_thread_tests
+      ${PROJECT_SOURCE_DIR}/test/loop_detector_test.cc ${PROJECT_SOURCE_DIR}/test/loop_detector_threads_test.cc
+      ${PROJECT_SOURCE_DIR}/test/geometric_verification_test.cc ${PROJECT_SOURCE_DIR}/test/vocabulary_test.cc)
   endif()
   include(GoogleTest)
   # A hung test fails after 10 minutes instead of holding CI to its limit.

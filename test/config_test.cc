@@ -55,6 +55,17 @@ TEST(Config, YamlSyntaxErrorsAndMissingFilesAreReported) {
   EXPECT_THROW(LoadRunConfig(dir.file("missing.yaml")), IoError);
 }
 
+TEST(Config, DeeplyNestedYamlIsAConfigErrorNotACrash) {
+  test::TempDir dir;
+  const std::string path = Write(dir, "detector: " + std::string(5000, '[') + std::string(5000, ']') + "\n");
+  try {
+    LoadRunConfig(path);
+    FAIL() << "loaded";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("line 1: YAML syntax error: nested too deeply"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Config, DumpedYamlLoadsBackToTheSameValues) {
   test::TempDir dir;
   RunConfig c = MakeRunConfig({"detector.alpha=0.123", "dataset.root=/x y/z", "vocabulary.scoring=l2", "verification.method=exhaustive"});

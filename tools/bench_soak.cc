@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -65,7 +66,11 @@ int RunSoak(const SoakArgs& args) {
   std::vector<std::pair<int, double>> marks;  // (frames, median query ms over the 1000 frames before)
   const std::vector<int> mark_frames = {10000, 25000, 50000};
   std::vector<double> recent_query;  // last 1000 frames
-  std::size_t revisit_frames = 0, revisit_loops = 0, false_loops = 0;
+  // A detection is right when the match shows the query's place: the two views share landmarks
+  // (route positions closer than features / landmarks per frame). Revisit frames are those that
+  // drive an earlier stretch (each has a true loop); the first frames after a revisit overlap
+  // the last ones before it, and find them too.
+  std::size_t revisit_frames = 0, revisit_loops = 0, right = 0, wrong = 0;
   std::printf("%8s %11s %9s %14s %14s %10s %10s %7s\n", "frames", "postings", "RSS MiB", "RSS B/frame", "RSS B/posting",
               "query ms", "frame ms", "loops");
   for (int i = 0; i < args.frames; ++i) {
@@ -80,8 +85,11 @@ int RunSoak(const SoakArgs& args) {
     if (drive.IsRevisit(frame)) {
       ++revisit_frames;
       revisit_loops += r.status == DetectionStatus::kLoop;
-    } else if (r.status == DetectionStatus::kLoop) {
-      ++false_loops;
+    }
+    if (r.status == DetectionStatus::kLoop) {
+      const auto a = static_cast<std::int64_t>(drive.Position(frame));
+      const auto b = static_cast<std::int64_t>(drive.Position(static_cast<std::size_t>(r.match)));
+      ++(std::abs(a - b) < args.features / drive_options.landmarks_per_frame ? right : wrong);
     }
     const int done = i + 1;
     if (std::find(mark_frames.begin(), mark_frames.end(), done) != mark_frames.end()) marks.emplace_back(done, Median(recent_query));
@@ -105,6 +113,7 @@ int RunSoak(const SoakArgs& args) {
   const double grown = static_cast<double>(ResidentBytes()) - static_cast<double>(rss_start);
   std::printf("\nquery time (median of the 1000 frames before):");
   for (const auto& [frames, ms] : marks) std::printf("  %dk frames %.3f ms", frames / 1000, ms);
+  if (marks.empty()) std::printf(" (10k / 25k / 50k frames not reached)");
   std::printf("\nmemory: %.1f MiB grown over %zu frames = %.0f B/frame, %.1f B/posting (%zu postings, %.1f per frame)\n",
               grown / 1048576.0, s.frames, grown / static_cast<double>(s.frames), grown / static_cast<double>(std::max<std::size_t>(1, s.postings)),
               s.postings, static_cast<double>(s.postings) / static_cast<double>(s.frames));
@@ -116,7 +125,8 @@ int RunSoak(const SoakArgs& args) {
   std::printf("expected from the data structures: %.0f B per feature (keypoint %zu + descriptor %zu + posting %zu + word %zu + "
               "direct index %zu) + vector slack\n",
               per_feature, sizeof(Keypoint), sizeof(Descriptor256), sizeof(FrameId) + sizeof(float), sizeof(WordId), sizeof(std::uint32_t));
-  std::printf("loops: %zu of %zu revisit frames detected, %zu detections outside revisits\n", revisit_loops, revisit_frames, false_loops);
+  std::printf("loops: %zu detections, %zu at the query's place (views sharing landmarks), %zu elsewhere; %zu of %zu revisit frames detected\n", right + wrong,
+              right, wrong, revisit_loops, revisit_frames);
   return kExitOk;
 }
 

@@ -2,7 +2,8 @@
 # Sanitizer runs (gcc):
 #  1. build-asan/: everything built with -fsanitize=address,undefined (any UB aborts); the whole
 #     ctest suite, then `loopdetect bench soak` on a small count, whose exit LeakSanitizer checks.
-#  2. build-tsan/: the library and the tests with -fsanitize=thread; the thread-safety tests.
+#  2. build-tsan/: the library and the thread tests with -fsanitize=thread; the tests where
+#     threads share a detector, a verifier or a trainer.
 #   bash tools/sanitize.sh
 # Environment: SANITIZE_ONLY=address|thread runs one of the two; ASAN_CTEST_ARGS adds ctest
 # arguments (e.g. "-E Cli" to leave the CLI tests out); TSAN_FILTER replaces the gtest filter of
@@ -39,11 +40,11 @@ if [ -z "$only" ] || [ "$only" = thread ]; then
   start=$(date +%s)
   step "TSan build in build-tsan/"
   cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLOOPDETECT_SANITIZE=thread -DLOOPDETECT_BUILD_TOOLS=OFF >/dev/null
-  cmake --build build-tsan -j2 --target loopdetect_tests >/dev/null
+  cmake --build build-tsan -j2 --target loopdetect_thread_tests >/dev/null
   # The tests where threads share a detector, a verifier or a dataset; the rest are
   # single-threaded (or only use threads inside one call whose results the tests compare).
   filter="${TSAN_FILTER:-LoopDetector.ResultsCanBeReadFromAnotherThreadWhileFramesAreAdded:LoopDetectorThreads.*:GeometricVerification.ResultsDoNotDependOnOtherThreads:VocabularyTraining.ResultDoesNotDependOnTheThreadCount}"
   step "TSan: $filter (built in $(($(date +%s) - start)) s)"
-  build-tsan/loopdetect_tests --gtest_filter="$filter"
+  build-tsan/loopdetect_thread_tests --gtest_filter="$filter"
   step "TSan: clean ($(($(date +%s) - start)) s)"
 fi

@@ -1,5 +1,6 @@
 #include "loopdetect/config.h"
 
+#include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -448,6 +449,8 @@ RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>&
     root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
     throw IoError(path + ": cannot open configuration file");
+  } catch (const YAML::DeepRecursion& e) {  // yaml-cpp's message for it is "bad file"
+    throw ConfigError(path, {"line " + std::to_string(e.mark.line + 1) + ": YAML syntax error: nested too deeply"});
   } catch (const YAML::Exception& e) {
     throw ConfigError(path, {"line " + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg});
   }
