@@ -1,6 +1,7 @@
 // Vocabulary file formats: ORB-SLAM's ORBvoc.txt, DBoW2's .yml / .yml.gz and our binary .ldv.
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cctype>
@@ -669,6 +670,27 @@ TEST_F(Dbow2Errors, ATruncatedOrCorruptedGzipFileIsAFormatErrorNamingTheFile) {
   const std::string junk = Write("junk.yml.gz", gz + "junk");
   ExpectContainsAll(MessageOf<FormatError>([&] { Vocabulary::Load(junk); }),
                     {junk, "after the end of the gzip stream"});
+}
+
+// A gzip bomb (a member that inflates 1 MiB of zeros from ~1 KiB, repeated) is refused once it
+// inflates past 64 times its size (64 MiB at least), not after 4 GiB of memory.
+TEST_F(Dbow2Errors, AGzipBombIsRefusedBeforeItExhaustsMemory) {
+  std::string member(compressBound(1 << 20) + 64, '\0');
+  z_stream zs{};
+  ASSERT_EQ(deflateInit2(&zs, Z_BEST_COMPRESSION, Z_DEFLATED, 15 + 16, 9, Z_DEFAULT_STRATEGY), Z_OK);
+  const std::string zeros(1 << 20, '\0');
+  zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(zeros.data()));
+  zs.avail_in = static_cast<uInt>(zeros.size());
+  zs.next_out = reinterpret_cast<Bytef*>(member.data());
+  zs.avail_out = static_cast<uInt>(member.size());
+  ASSERT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
+  member.resize(zs.total_out);
+  deflateEnd(&zs);
+  std::string bomb;
+  for (int i = 0; i < 200; ++i) bomb += member;  // ~200 KiB inflating to 200 MiB
+  const std::string path = Write("bomb.yml.gz", bomb);
+  ExpectContainsAll(MessageOf<FormatError>([&] { Vocabulary::Load(path); }),
+                    {path, "gzip content inflates to more than 64 MiB", "refusing to load it"});
 }
 
 TEST_F(Dbow2Errors, NoTruncationOfAYmlFileCrashesOrThrowsAnythingButFormatError) {

@@ -20,31 +20,55 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export LSAN_OPTIONS="suppressions=$PWD/tools/lsan.supp:print_suppressions=0"
 export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tools/tsan.supp"
 
+failed=()
 step() { echo "sanitize: $* ($(date +%T))" >&2; }
+# Runs a build step quietly into a log; shows the log's end when it fails.
+quiet() {
+  local log="$1"
+  shift
+  "$@" >"$log" 2>&1 || {
+    tail -60 "$log" >&2
+    echo "sanitize: failed: $* (log: $log)" >&2
+    exit 1
+  }
+}
 
 if [ -z "$only" ] || [ "$only" = address ]; then
   start=$(date +%s)
   step "ASan + UBSan build in build-asan/"
-  cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLOOPDETECT_SANITIZE=address >/dev/null
-  cmake --build build-asan -j2 >/dev/null
+  mkdir -p build-asan
+  quiet build-asan/configure.log cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLOOPDETECT_SANITIZE=address
+  quiet build-asan/build.log cmake --build build-asan -j2
   step "ASan + UBSan: ctest (built in $(($(date +%s) - start)) s)"
   # shellcheck disable=SC2086
-  ctest --test-dir build-asan --output-on-failure -j2 ${ASAN_CTEST_ARGS:-}
+  ctest --test-dir build-asan --output-on-failure -j2 ${ASAN_CTEST_ARGS:-} || failed+=("ASan + UBSan ctest")
   step "ASan + LeakSanitizer: bench soak, 3000 frames"
-  build-asan/loopdetect bench soak --frames 3000 --report-every 1000 >build-asan/soak.log
-  tail -3 build-asan/soak.log
-  step "ASan + UBSan: clean ($(($(date +%s) - start)) s)"
+  if build-asan/loopdetect bench soak --frames 3000 --report-every 1000 >build-asan/soak.log 2>&1; then
+    tail -3 build-asan/soak.log
+  else
+    cat build-asan/soak.log >&2
+    failed+=("ASan + LeakSanitizer soak")
+  fi
+  step "ASan + UBSan done ($(($(date +%s) - start)) s)"
 fi
 
 if [ -z "$only" ] || [ "$only" = thread ]; then
   start=$(date +%s)
   step "TSan build in build-tsan/"
-  cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLOOPDETECT_SANITIZE=thread -DLOOPDETECT_BUILD_TOOLS=OFF >/dev/null
-  cmake --build build-tsan -j2 --target loopdetect_thread_tests >/dev/null
+  mkdir -p build-tsan
+  quiet build-tsan/configure.log cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLOOPDETECT_SANITIZE=thread \
+    -DLOOPDETECT_BUILD_TOOLS=OFF
+  quiet build-tsan/build.log cmake --build build-tsan -j2 --target loopdetect_thread_tests
   # The tests where threads share a detector, a verifier or a dataset; the rest are
   # single-threaded (or only use threads inside one call whose results the tests compare).
   filter="${TSAN_FILTER:-LoopDetector.ResultsCanBeReadFromAnotherThreadWhileFramesAreAdded:LoopDetectorThreads.*:GeometricVerification.ResultsDoNotDependOnOtherThreads:VocabularyTraining.ResultDoesNotDependOnTheThreadCount}"
   step "TSan: $filter (built in $(($(date +%s) - start)) s)"
-  build-tsan/loopdetect_thread_tests --gtest_filter="$filter"
-  step "TSan: clean ($(($(date +%s) - start)) s)"
+  build-tsan/loopdetect_thread_tests --gtest_filter="$filter" || failed+=("TSan thread tests")
+  step "TSan done ($(($(date +%s) - start)) s)"
 fi
+
+if [ ${#failed[@]} -gt 0 ]; then
+  printf 'sanitize: FAILED: %s\n' "${failed[@]}" >&2
+  exit 1
+fi
+echo "sanitize: clean" >&2

@@ -33,8 +33,17 @@ namespace {
 
 constexpr int kMaxBranching = 65535;  // child counts are 16-bit
 constexpr int kMaxLevels = 254;       // depths are 8-bit
-// Refuse to inflate beyond this (a gzip bomb must not exhaust memory).
+// Refuse to inflate beyond this (a gzip bomb must not exhaust memory): 4 GiB at most, and at most
+// 64 times the compressed size above 64 MiB. DBoW2 text compresses 4-6 times; a bomb (a 1 KiB
+// member of zeros per MiB, repeated) would otherwise turn a 4 MiB file into 4 GiB.
 constexpr std::size_t kMaxInflatedBytes = std::size_t{4} << 30;
+constexpr std::size_t kMaxInflationRatio = 64;
+constexpr std::size_t kAlwaysAllowedBytes = std::size_t{64} << 20;
+
+std::size_t InflationLimit(std::size_t compressed) {
+  if (compressed > kMaxInflatedBytes / kMaxInflationRatio) return kMaxInflatedBytes;
+  return std::max(kAlwaysAllowedBytes, compressed * kMaxInflationRatio);
+}
 
 bool IsGzip(const std::string& data) {
   return data.size() >= 2 && static_cast<unsigned char>(data[0]) == 0x1f && static_cast<unsigned char>(data[1]) == 0x8b;
@@ -45,6 +54,7 @@ std::string Gunzip(const std::string& data, const std::string& path) {
   z_stream zs{};
   if (inflateInit2(&zs, 15 + 16) != Z_OK) throw FormatError(path + ": cannot initialise zlib");
   std::string out;
+  const std::size_t limit = InflationLimit(data.size());
   zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
   std::size_t consumed = 0;
   int status = Z_OK;
@@ -55,11 +65,12 @@ std::string Gunzip(const std::string& data, const std::string& path) {
       zs.avail_in = static_cast<uInt>(chunk);
       consumed += chunk;
     }
-    if (out.size() >= kMaxInflatedBytes) {
+    if (out.size() >= limit) {
       inflateEnd(&zs);
-      throw FormatError(path + ": gzip content inflates to more than 4 GiB; refusing to load it");
+      throw FormatError(path + ": gzip content inflates to more than " + std::to_string(limit >> 20) + " MiB (" +
+                        std::to_string(data.size()) + " bytes compressed); refusing to load it");
     }
-    const std::size_t grow = std::min<std::size_t>(std::max<std::size_t>(out.size(), 1u << 16), 1u << 26);
+    const std::size_t grow = std::min<std::size_t>({std::max<std::size_t>(out.size(), 1u << 16), 1u << 26, limit - out.size()});
     const std::size_t old_size = out.size();
     out.resize(old_size + grow);
     zs.next_out = reinterpret_cast<Bytef*>(out.data() + old_size);
