@@ -14,6 +14,7 @@ TEST(LoopDetectorOptions, PoseWalkIsOffByDefaultLikeDLoopDetector) {
   EXPECT_EQ(o.verify_candidates, 1);
   EXPECT_DOUBLE_EQ(o.pose_walk_min_inlier_fraction, 0.0);
   EXPECT_DOUBLE_EQ(o.pose_walk_max_flow_px, 0.0);
+  EXPECT_EQ(o.pose_walk_essential_ransacs, -1);  // the walk's steps use the verification's pose
   EXPECT_EQ(o.confirm_window, 0);
   EXPECT_DOUBLE_EQ(o.max_neighbour_inlier_ratio, 0.0);
   EXPECT_NO_THROW(o.Check());
@@ -25,6 +26,7 @@ TEST(LoopDetectorOptions, OutOfRangePoseWalkValuesAreAllListed) {
   o.pose_walk_cos = 0.0;
   o.pose_walk_min_inlier_fraction = 1.5;
   o.pose_walk_max_flow_px = -2.0;
+  o.pose_walk_essential_ransacs = 65;
   try {
     o.Check();
     FAIL() << "Check accepted bad pose walk options";
@@ -34,18 +36,20 @@ TEST(LoopDetectorOptions, OutOfRangePoseWalkValuesAreAllListed) {
     EXPECT_NE(what.find("pose_walk_cos"), std::string::npos) << what;
     EXPECT_NE(what.find("pose_walk_min_inlier_fraction"), std::string::npos) << what;
     EXPECT_NE(what.find("pose_walk_max_flow_px"), std::string::npos) << what;
+    EXPECT_NE(what.find("pose_walk_essential_ransacs must be in -1..64"), std::string::npos) << what;
   }
 }
 
 TEST(LoopDetectorOptions, EveryPoseWalkOptionHasAConfigKey) {
   const RunConfig c = MakeRunConfig({"dataset.root=/data/kitti", "detector.pose_walk_steps=30", "detector.pose_walk_cos=0.5",
                                      "detector.pose_walk_reject=false", "detector.pose_walk_min_inlier_fraction=0.25",
-                                     "detector.pose_walk_max_flow_px=80"});
+                                     "detector.pose_walk_max_flow_px=80", "detector.pose_walk_essential_ransacs=0"});
   EXPECT_EQ(c.detector.pose_walk_steps, 30);
   EXPECT_DOUBLE_EQ(c.detector.pose_walk_cos, 0.5);
   EXPECT_FALSE(c.detector.pose_walk_reject);
   EXPECT_DOUBLE_EQ(c.detector.pose_walk_min_inlier_fraction, 0.25);
   EXPECT_DOUBLE_EQ(c.detector.pose_walk_max_flow_px, 80.0);
+  EXPECT_EQ(c.detector.pose_walk_essential_ransacs, 0);
   EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_steps"), "30");
   EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_reject"), "false");
 }

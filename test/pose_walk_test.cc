@@ -94,6 +94,18 @@ TEST(PoseWalk, EveryLoopOfTheRevisitMatchesTheOldFrameAtTheQuerysPosition) {
   for (double d : distances) EXPECT_LE(d, 1.0);
 }
 
+// A walk whose steps use a one-start pose must find the same places; the reported pose of the
+// match is the full one (its own verification), so the match is at the query's position too.
+TEST(PoseWalk, ACheaperStepPoseStillEndsAtTheQuerysPosition) {
+  LoopDetectorOptions options;
+  options.pose_walk_steps = 30;
+  options.verification.pose_essential_ransacs = 3;
+  options.pose_walk_essential_ransacs = 0;
+  const std::vector<double> distances = LoopDistances(options, 1);
+  ASSERT_GE(distances.size(), 20u);
+  for (double d : distances) EXPECT_LE(d, 1.0);
+}
+
 // Driving straight ahead, frames a few seconds old see the same street from metres behind:
 // DLoopDetector reports them as loops; the walk finds that the old path never reaches the query.
 TEST(PoseWalk, MatchesFromBehindOnAStraightFirstDriveAreRejected) {

@@ -102,6 +102,12 @@ struct LoopDetectorOptions {
   // parallax left by the translation between the views, pixels) exceeds this: at the crossing
   // the translation is sideways, so large parallax means the old path passes metres away.
   double pose_walk_max_flow_px = 0.0;
+  // Five-point RANSAC starts of the pose estimated at each step of the walk (the walk only needs
+  // the side the old camera is on, not a pose for a SLAM back end), 0..64; -1 = the same as
+  // verification.pose_essential_ransacs. The frame the walk ends on is verified again with the
+  // full verification options, so the reported pose is the same quality either way. Each start
+  // costs about one Ceres refinement (~0.5 ms): 0 makes a 30-step walk about 3x cheaper.
+  int pose_walk_essential_ransacs = -1;
   // Improvement (0 = off, DLoopDetector has nothing like it). Geometric temporal consistency,
   // delayed by one frame: a verified loop of frame i is only reported once frame i+1 is verified
   // too (after its pose walk) with a match within `confirm_window` frames of frame i's. Where the

@@ -96,6 +96,8 @@ void LoopDetectorOptions::Check() const {
   require(pose_walk_min_inlier_fraction >= 0.0 && pose_walk_min_inlier_fraction <= 1.0,
           "pose_walk_min_inlier_fraction must be in [0, 1]");
   require(pose_walk_max_flow_px >= 0.0, "pose_walk_max_flow_px must be >= 0");
+  require(pose_walk_essential_ransacs >= -1 && pose_walk_essential_ransacs <= 64,
+          "pose_walk_essential_ransacs must be in -1..64");
   require(confirm_window >= 0, "confirm_window must be >= 0");
   require(max_neighbour_inlier_ratio >= 0.0, "max_neighbour_inlier_ratio must be >= 0");
   if (!errors.empty()) throw InvalidArgumentError("invalid detector options:" + errors);
@@ -166,7 +168,7 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
   bool have_best = false;
   for (const QueryResult& c : candidates) {
     const bool with_pose = options.candidate_selection == CandidateSelection::kLeastFlow && intrinsics;
-    GeometricVerificationResult v = VerifyAgainst(features, fv, c.frame, with_pose);
+    GeometricVerificationResult v = VerifyAgainst(features, fv, c.frame, with_pose ? PoseMode::kFull : PoseMode::kNone);
     ++r->candidates_verified;
     const double flow = MedianInlierFlow(v, features, frame_features[c.frame], intrinsics);
     bool better = !have_best || (v.verified && !r->verification.verified);
@@ -190,7 +192,7 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
   }
   if (r->verification.verified && intrinsics && options.verification.estimate_pose) {
     const auto match = static_cast<FrameId>(r->candidate);
-    r->verification = VerifyAgainst(features, fv, match, true);
+    r->verification = VerifyAgainst(features, fv, match, PoseMode::kFull);
     if (r->verification.verified && options.pose_walk_steps > 0 && !PoseWalk(bow, fv, features, r)) {
       r->status = DetectionStatus::kFailedGeometry;
       return;
@@ -203,7 +205,7 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
     for (const std::int64_t n : {r->candidate - 1, r->candidate + 1}) {
       if (n < 0 || n > last) continue;
       const auto f = static_cast<FrameId>(n);
-      const GeometricVerificationResult v = VerifyAgainst(features, fv, f, with_pose);
+      const GeometricVerificationResult v = VerifyAgainst(features, fv, f, with_pose ? PoseMode::kFull : PoseMode::kNone);
       ++r->candidates_verified;
       neighbour_inliers = std::max(neighbour_inliers, v.num_inliers);
     }
@@ -241,7 +243,7 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
     for (int i = 0; i < options.pose_walk_steps && !crossed; ++i) {
       if (frame + step < 0 || frame + step > last) break;
       const auto f = static_cast<FrameId>(frame + step);
-      GeometricVerificationResult next = VerifyAgainst(features, fv, f, true);
+      GeometricVerificationResult next = VerifyAgainst(features, fv, f, PoseMode::kWalkStep);
       ++r->candidates_verified;
       if (!next.verified) break;
       crossed = side(next) != step;
@@ -255,16 +257,16 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
     if (!crossed && options.pose_walk_reject) return false;
     const int start_inliers = r->verification.num_inliers;
     if (crossed) {
-      if (before_inliers > v.num_inliers) {  // the frame before the crossing is the better view
-        frame = before;
-        if (before != r->candidate) {
-          const auto f = static_cast<FrameId>(before);
-          v = VerifyAgainst(features, fv, f, true);
-        }
-      }
+      if (before_inliers > v.num_inliers) frame = before;  // the frame before the crossing is the better view
       if (frame != r->candidate) {
         r->candidate = frame;
-        r->verification = std::move(v);
+        // A cheaper walk pose only had to tell sides: the match gets the full pose.
+        const bool walk_pose_is_full =
+            options.pose_walk_essential_ransacs < 0 ||
+            options.pose_walk_essential_ransacs == options.verification.pose_essential_ransacs;
+        r->verification = walk_pose_is_full && frame != before
+                              ? std::move(v)
+                              : VerifyAgainst(features, fv, static_cast<FrameId>(frame), PoseMode::kFull);
         r->score = database.vocabulary().Score(bow, database.bow(static_cast<FrameId>(frame)));
         r->nss = r->expected_score > 0 ? r->score / r->expected_score : r->score;
       }
@@ -278,11 +280,14 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
 }
 
 GeometricVerificationResult LoopDetector::Impl::VerifyAgainst(const Features& features, const FeatureVector& fv,
-                                                               FrameId candidate, bool with_pose) const {
-  const std::optional<CameraIntrinsics> k = with_pose ? intrinsics : std::nullopt;
-  if (!replay) return verifier.Verify(features, fv, frame_features[candidate], database.direct_index(candidate), k);
+                                                               FrameId candidate, PoseMode mode) const {
+  const std::optional<CameraIntrinsics> k = mode == PoseMode::kNone ? std::nullopt : intrinsics;
+  const GeometricVerifier& v = mode == PoseMode::kWalkStep ? walk_verifier : verifier;
+  auto verify = [&] { return v.Verify(features, fv, frame_features[candidate], database.direct_index(candidate), k); };
+  if (!replay) return verify();
   const auto query = static_cast<FrameId>(database.size());  // the frame being processed
-  const auto key = std::make_tuple(verification_key, options.direct_index_levels_up, query, candidate, k.has_value());
+  const std::string& options_key = mode == PoseMode::kWalkStep ? walk_verification_key : verification_key;
+  const auto key = std::make_tuple(options_key, options.direct_index_levels_up, query, candidate, k.has_value());
   {
     std::lock_guard<std::mutex> lock(replay->mutex);
     auto it = replay->verifications.find(key);
@@ -291,10 +296,10 @@ GeometricVerificationResult LoopDetector::Impl::VerifyAgainst(const Features& fe
       return it->second;
     }
   }
-  GeometricVerificationResult v = verifier.Verify(features, fv, frame_features[candidate], database.direct_index(candidate), k);
+  GeometricVerificationResult result = verify();
   std::lock_guard<std::mutex> lock(replay->mutex);
-  if (replay->verifications.emplace(key, v).second) ++replay->misses;
-  return v;
+  if (replay->verifications.emplace(key, result).second) ++replay->misses;
+  return result;
 }
 
 std::vector<QueryResult> LoopDetector::Impl::CachedQuery(const BowVector& bow, std::int64_t last) const {
@@ -354,8 +359,9 @@ ReplayCacheStats GetReplayCacheStats(ReplayCache& cache) {
 
 void LoopDetector::UseReplayCache(std::shared_ptr<ReplayCache> cache) {
   impl_->replay = std::move(cache);
-  impl_->verification_key = VerificationKey(impl_->options.verification) + "|" +
-                            std::to_string(impl_->database.vocabulary().checksum());
+  const std::string vocabulary = "|" + std::to_string(impl_->database.vocabulary().checksum());
+  impl_->verification_key = VerificationKey(impl_->options.verification) + vocabulary;
+  impl_->walk_verification_key = VerificationKey(WalkVerificationOptions(impl_->options)) + vocabulary;
 }
 
 LoopDetector::LoopDetector(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& options,

@@ -11,6 +11,20 @@
 
 namespace loopdetect {
 
+// The verification options of the pose walk's steps: the detector's, with its own pose starts.
+inline GeometricVerificationOptions WalkVerificationOptions(const LoopDetectorOptions& o) {
+  GeometricVerificationOptions walk = o.verification;
+  if (o.pose_walk_essential_ransacs >= 0) walk.pose_essential_ransacs = o.pose_walk_essential_ransacs;
+  return walk;
+}
+
+// What a verification estimates besides the fundamental matrix.
+enum class PoseMode {
+  kNone,      // no pose
+  kWalkStep,  // the pose walk's cheaper pose (WalkVerificationOptions)
+  kFull,      // the pose of the verification options, as reported
+};
+
 struct LoopDetector::Impl {
   Impl(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& o, const FeatureExtractorOptions& fo,
        std::optional<CameraIntrinsics> k)
@@ -18,6 +32,7 @@ struct LoopDetector::Impl {
         extractor(fo),
         database(std::move(vocabulary), o.direct_index_levels_up),
         verifier(o.verification),
+        walk_verifier(WalkVerificationOptions(o)),
         window(o.max_distance_between_groups, o.max_distance_between_queries),
         intrinsics(k) {}
 
@@ -38,7 +53,7 @@ struct LoopDetector::Impl {
   // Verification of the frame being processed against an earlier one, through the replay cache
   // when one is set.
   GeometricVerificationResult VerifyAgainst(const Features& features, const FeatureVector& fv, FrameId candidate,
-                                            bool with_pose) const;
+                                            PoseMode mode) const;
   std::vector<QueryResult> CachedQuery(const BowVector& bow, std::int64_t last) const;
   void CachedTransform(const Features& features, BowVector* bow, FeatureVector* fv) const;
 
@@ -48,6 +63,7 @@ struct LoopDetector::Impl {
   FeatureExtractor extractor;
   Database database;
   GeometricVerifier verifier;
+  GeometricVerifier walk_verifier;
   TemporalWindow window;
   std::optional<CameraIntrinsics> intrinsics;
   std::vector<Features> frame_features;
@@ -58,6 +74,7 @@ struct LoopDetector::Impl {
   std::vector<DetectionResult> results;
   std::shared_ptr<ReplayCache> replay;
   std::string verification_key;
+  std::string walk_verification_key;
   std::size_t num_loops = 0;
   std::size_t num_postings = 0;
 };
