@@ -19,12 +19,7 @@ using test::TempDir;
 using test::ThrowsWith;
 using test::WriteText;
 
-DatasetOptions FolderOptions(const std::string& root) {
-  DatasetOptions options;
-  options.type = DatasetType::kFolder;
-  options.root = root;
-  return options;
-}
+DatasetOptions FolderOptions(const std::string& root) { return test::ReaderOptions(DatasetType::kFolder, root); }
 
 std::string Name(const Frame& f) { return std::filesystem::path(f.image_path).filename().string(); }
 
@@ -180,12 +175,7 @@ TEST(FolderDataset, ColourImagesAsStoredOrGrey) {
 
 int Grey(const cv::Mat& image) { return image.at<unsigned char>(12, 16); }
 
-DatasetOptions VideoOptions(const std::string& path) {
-  DatasetOptions options;
-  options.type = DatasetType::kVideo;
-  options.root = path;
-  return options;
-}
+DatasetOptions VideoOptions(const std::string& path) { return test::ReaderOptions(DatasetType::kVideo, path); }
 
 TEST(VideoDataset, FramesTimesAndSequentialDecoding) {
   TempDir tmp;

@@ -16,9 +16,7 @@ using test::ThrowsWith;
 using test::WriteText;
 
 DatasetOptions KittiOptions(const std::string& root, const std::string& sequence = "05") {
-  DatasetOptions options;
-  options.type = DatasetType::kKitti;
-  options.root = root;
+  DatasetOptions options = test::ReaderOptions(DatasetType::kKitti, root);
   options.sequence = sequence;
   return options;
 }

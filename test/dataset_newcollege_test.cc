@@ -18,9 +18,7 @@ using test::ThrowsWith;
 using test::WriteText;
 
 DatasetOptions NewCollegeOptions(const std::string& root, CameraSide side = CameraSide::kBoth) {
-  DatasetOptions options;
-  options.type = DatasetType::kNewCollege;
-  options.root = root;
+  DatasetOptions options = test::ReaderOptions(DatasetType::kNewCollege, root);
   options.newcollege_side = side;
   return options;
 }

@@ -16,12 +16,7 @@ using test::TempDir;
 using test::ThrowsWith;
 using test::WriteText;
 
-DatasetOptions StLuciaOptions(const std::string& root) {
-  DatasetOptions options;
-  options.type = DatasetType::kStLucia;
-  options.root = root;
-  return options;
-}
+DatasetOptions StLuciaOptions(const std::string& root) { return test::ReaderOptions(DatasetType::kStLucia, root); }
 
 TEST(StLuciaDataset, FramesFolderWithLatLonGps) {
   const Dataset d = Dataset::Open(StLuciaOptions(FixturePath("stlucia")));

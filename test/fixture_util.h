@@ -12,6 +12,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include "loopdetect/dataset.h"
 #include "test/test_util.h"
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
@@ -20,6 +21,15 @@ namespace loopdetect::test {
 
 inline std::string FixturePath(const std::string& relative) {
   return std::string(LOOPDETECT_TEST_DATA_DIR) + "/fixtures/" + relative;
+}
+
+// Options that open the dataset of `type` at `root` (a folder, or the file of a video); every
+// other option keeps its default.
+inline DatasetOptions ReaderOptions(DatasetType type, const std::string& root) {
+  DatasetOptions options;
+  options.type = type;
+  options.root = root;
+  return options;
 }
 
 inline std::string ReadText(const std::string& path) {

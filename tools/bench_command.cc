@@ -1,7 +1,6 @@
 // loopdetect bench: timings of the vocabulary stages, each beside a baseline measured in the
 // same run (medians of several repeats; read the ratios, the machines are noisy).
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +10,7 @@
 
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/core/random.h"
+#include "loopdetect/core/timing.h"
 #include "loopdetect/vocabulary.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
 #include "tools/bench_baselines.h"
@@ -34,12 +34,11 @@ struct BenchArgs {
 double MedianMs(int repeats, const std::function<void()>& body) {
   std::vector<double> times;
   for (int r = 0; r < repeats; ++r) {
-    const auto start = std::chrono::steady_clock::now();
+    const auto start = internal::SteadyClock::now();
     body();
-    times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    times.push_back(internal::MillisecondsSince(start));
   }
-  std::sort(times.begin(), times.end());
-  return times[times.size() / 2];
+  return internal::UpperMedian(std::move(times));
 }
 
 struct Row {
@@ -161,11 +160,9 @@ void AddBenchCommand(CLI::App& app, Action* action) {
   root->require_subcommand(1);
   auto detector_args = std::make_shared<DetectorBenchArgs>();
   CLI::App* detector = root->add_subcommand("detector", "Per-frame pipeline cost vs ORB alone; query time vs database size");
-  detector->add_option("--config", detector_args->config, "YAML configuration")->required()->check(CLI::ExistingFile);
-  detector->add_option("--dataset-root", detector_args->dataset_root, "Overrides dataset.root");
-  detector->add_option("--sequence", detector_args->sequence, "Overrides dataset.sequence");
-  detector->add_option("--vocab", detector_args->vocabulary, "Vocabulary file (e.g. OUT/vocabulary.ldv of a run)")->required()->check(CLI::ExistingFile);
-  detector->add_option("--set", detector_args->sets, "Overrides any key (repeatable)");
+  CommonRunOptionsHelp help;
+  help.vocab = "Vocabulary file (e.g. OUT/vocabulary.ldv of a run)";
+  AddCommonRunOptions(*detector, &detector_args->common, help)->required()->check(CLI::ExistingFile);
   detector->add_option("--max-frames", detector_args->max_frames, "Use only the first N frames");
   detector->add_option("--queries", detector_args->queries, "Queries per database size")->capture_default_str();
   detector->add_option("--database-sizes", detector_args->database_sizes, "Database sizes for the query benchmark")->capture_default_str();

@@ -2,11 +2,11 @@
 // ORB extraction alone measured in the same run, and query time as the database grows, beside a
 // brute-force scan of every stored bag of words.
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <iostream>
 
 #include "loopdetect/config.h"
+#include "loopdetect/core/timing.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/loop_detector.h"
 #include "tools/bench_detector.h"
@@ -17,21 +17,15 @@
 namespace loopdetect::cli {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double Ms(Clock::time_point start) { return std::chrono::duration<double, std::milli>(Clock::now() - start).count(); }
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+using internal::MillisecondsSince;
+using internal::SteadyClock;
+using internal::UpperMedian;
 
 // Wall time of replaying every frame through the detector, extraction included.
 double ReplayWallMs(const RunConfig& config, const Dataset& dataset, const std::shared_ptr<const Vocabulary>& vocabulary,
                     bool pipelined, std::vector<DetectionResult>* results) {
   LoopDetector detector(vocabulary, config.detector, config.features, dataset.intrinsics());
-  const auto start = Clock::now();
+  const auto start = SteadyClock::now();
   FeaturePipeline pipeline(dataset, config.features, pipelined);
   ProgressBar bar(pipelined ? "pipelined" : "sequential", dataset.size());
   for (std::size_t i = 0; i < dataset.size(); ++i) {
@@ -40,19 +34,18 @@ double ReplayWallMs(const RunConfig& config, const Dataset& dataset, const std::
     bar.Update(i + 1);
   }
   bar.Finish();
-  return Ms(start);
+  return MillisecondsSince(start);
 }
 
 }  // namespace
 
 int RunDetectorBench(const DetectorBenchArgs& args) {
-  std::vector<std::string> overrides = args.sets;
-  if (!args.dataset_root.empty()) overrides.push_back("dataset.root=" + args.dataset_root);
-  if (!args.sequence.empty()) overrides.push_back("dataset.sequence=" + args.sequence);
+  std::vector<std::string> overrides = args.common.sets;  // --dataset-root and --sequence win over a --set
+  AppendDatasetOverrides(args.common, &overrides);
   if (args.max_frames > 0) overrides.push_back("dataset.max_frames=" + std::to_string(args.max_frames));
-  const RunConfig config = LoadRunConfig(args.config, overrides);
+  const RunConfig config = LoadRunConfig(args.common.config, overrides);
   const Dataset dataset = Dataset::Open(config.dataset);
-  const auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(args.vocabulary));
+  const auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(args.common.vocabulary));
   std::cerr << "bench detector: " << dataset.size() << " frames, vocabulary " << vocabulary->num_words() << " words\n";
 
   // 1. ORB extraction alone, one thread, and the features for the query benchmark.
@@ -63,19 +56,19 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
     ProgressBar bar("orb only", dataset.size());
     for (std::size_t i = 0; i < dataset.size(); ++i) {
       const cv::Mat image = dataset.LoadImage(i);
-      const auto start = Clock::now();
+      const auto start = SteadyClock::now();
       features.push_back(extractor.Extract(image));
-      orb_ms.push_back(Ms(start));
+      orb_ms.push_back(MillisecondsSince(start));
       bar.Update(i + 1);
     }
     bar.Finish();
   }
-  const auto orb_wall_start = Clock::now();
+  const auto orb_wall_start = SteadyClock::now();
   {
     const FeatureExtractor extractor(config.features);
     for (std::size_t i = 0; i < dataset.size(); ++i) extractor.Extract(dataset.LoadImage(i));
   }
-  const double orb_wall_ms = Ms(orb_wall_start);
+  const double orb_wall_ms = MillisecondsSince(orb_wall_start);
 
   // 2. The whole pipeline, sequential and pipelined (must decide identically).
   std::vector<DetectionResult> sequential, pipelined;
@@ -100,16 +93,17 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
     vocabulary->Transform(features[i].descriptors, config.detector.direct_index_levels_up, &bows[i], &fvs[i]);
   Database database(vocabulary, config.detector.direct_index_levels_up);
   std::printf("\nper-frame cost over %zu frames (median ms)\n", dataset.size());
-  std::printf("  ORB extraction alone             %8.3f   (wall %.1f ms/frame)\n", Median(orb_ms), orb_wall_ms / dataset.size());
-  std::printf("  transform                        %8.3f\n", Median(stage[0]));
-  std::printf("  query                            %8.3f\n", Median(stage[1]));
-  std::printf("  islands + temporal               %8.3f\n", Median(stage[2]));
+  std::printf("  ORB extraction alone             %8.3f   (wall %.1f ms/frame)\n", UpperMedian(orb_ms),
+              orb_wall_ms / dataset.size());
+  std::printf("  transform                        %8.3f\n", UpperMedian(stage[0]));
+  std::printf("  query                            %8.3f\n", UpperMedian(stage[1]));
+  std::printf("  islands + temporal               %8.3f\n", UpperMedian(stage[2]));
   std::printf("  verification (p95 %.3f)          %8.3f\n", stage[3].empty() ? 0.0 : [&] {
     auto v = stage[3];
     std::sort(v.begin(), v.end());
     return v[v.size() * 95 / 100];
-  }(), Median(stage[3]));
-  std::printf("  detector without ORB             %8.3f\n", Median(stage[4]));
+  }(), UpperMedian(stage[3]));
+  std::printf("  detector without ORB             %8.3f\n", UpperMedian(stage[4]));
   std::printf("  wall per frame, sequential       %8.3f   = %.2fx ORB alone\n", sequential_ms / dataset.size(), sequential_ms / orb_wall_ms);
   std::printf("  wall per frame, pipelined        %8.3f   = %.2fx ORB alone  (decisions %s)\n", pipelined_ms / dataset.size(),
               pipelined_ms / orb_wall_ms, identical ? "identical" : "DIFFER");
@@ -124,19 +118,19 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
     std::vector<double> indexed, brute;
     for (int q = 0; q < args.queries; ++q) {
       const BowVector& query = bows[(static_cast<std::size_t>(q) * 7919) % bows.size()];
-      auto start = Clock::now();
+      auto start = SteadyClock::now();
       const auto results = database.Query(query, config.detector.max_db_results, static_cast<std::int64_t>(database.size()) - 1);
-      indexed.push_back(Ms(start));
+      indexed.push_back(MillisecondsSince(start));
       if (q < std::max(3, args.queries / 10)) {  // the scan is slow: fewer repeats
-        start = Clock::now();
+        start = SteadyClock::now();
         double best = 0.0;
         for (std::size_t f = 0; f < database.size(); ++f) best = std::max(best, vocabulary->Score(query, bows[f % bows.size()]));
-        brute.push_back(Ms(start));
+        brute.push_back(MillisecondsSince(start));
         if (results.empty() || best <= 0.0) std::cerr << "warning: empty query result\n";
       }
     }
-    std::printf("  %8zu %12zu %14.3f %10.3f %12.1fx\n", database.size(), database.num_postings(), Median(indexed), Median(brute),
-                Median(brute) / std::max(1e-9, Median(indexed)));
+    std::printf("  %8zu %12zu %14.3f %10.3f %12.1fx\n", database.size(), database.num_postings(), UpperMedian(indexed),
+                UpperMedian(brute), UpperMedian(brute) / std::max(1e-9, UpperMedian(indexed)));
   }
   return identical ? 0 : 1;
 }

@@ -1,16 +1,13 @@
 #pragma once
 
-#include <string>
 #include <vector>
+
+#include "tools/common_run_options.h"
 
 namespace loopdetect::cli {
 
 struct DetectorBenchArgs {
-  std::string config;
-  std::string dataset_root;
-  std::string sequence;
-  std::string vocabulary;
-  std::vector<std::string> sets;
+  CommonRunArguments common;  // --vocab: the vocabulary file to load (vocabulary.file is not read)
   int max_frames = 0;
   int queries = 200;
   std::vector<int> database_sizes = {1000, 5000, 10000, 20000};

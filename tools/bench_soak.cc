@@ -8,7 +8,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdlib>
 #include <cstdio>
 #include <fstream>
@@ -16,6 +15,7 @@
 #include <memory>
 #include <vector>
 
+#include "loopdetect/core/timing.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
 #include "tools/synthetic_drive.h"
@@ -38,12 +38,6 @@ std::size_t ResidentBytes() {
   std::size_t size = 0, resident = 0;
   statm >> size >> resident;
   return resident * static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-  return v[v.size() / 2];
 }
 
 int RunSoak(const SoakArgs& args) {
@@ -75,9 +69,9 @@ int RunSoak(const SoakArgs& args) {
               "query ms", "frame ms", "loops");
   for (int i = 0; i < args.frames; ++i) {
     const auto frame = static_cast<std::size_t>(i);
-    const auto start = std::chrono::steady_clock::now();
+    const auto start = internal::SteadyClock::now();
     const DetectionResult r = detector.Process(drive.Frame(frame), drive.Timestamp(frame));
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    const double ms = internal::MillisecondsSince(start);
     query_ms.push_back(r.times.query_ms);
     total_ms.push_back(ms);
     recent_query.push_back(r.times.query_ms);
@@ -92,7 +86,8 @@ int RunSoak(const SoakArgs& args) {
       ++(std::abs(a - b) < args.features / drive_options.landmarks_per_frame ? right : wrong);
     }
     const int done = i + 1;
-    if (std::find(mark_frames.begin(), mark_frames.end(), done) != mark_frames.end()) marks.emplace_back(done, Median(recent_query));
+    if (std::find(mark_frames.begin(), mark_frames.end(), done) != mark_frames.end())
+      marks.emplace_back(done, internal::UpperMedian(recent_query));
     if (done % args.report_every == 0 || done == args.frames) {
       const DetectorStats s = detector.stats();
       const std::size_t rss = ResidentBytes();
@@ -100,8 +95,8 @@ int RunSoak(const SoakArgs& args) {
       const double growth = static_cast<double>(rss) - static_cast<double>(rss_last);
       const double postings_since = static_cast<double>(s.postings - postings_last);
       std::printf("%8d %11zu %9.1f %14.0f %14.1f %10.3f %10.3f %7zu\n", done, s.postings, static_cast<double>(rss) / 1048576.0,
-                  growth / frames_since, postings_since > 0 ? growth / postings_since : 0.0, Median(query_ms), Median(total_ms),
-                  s.loops);
+                  growth / frames_since, postings_since > 0 ? growth / postings_since : 0.0, internal::UpperMedian(query_ms),
+                  internal::UpperMedian(total_ms), s.loops);
       std::fflush(stdout);
       rss_last = rss;
       postings_last = s.postings;

@@ -1,7 +1,6 @@
 #include "tools/feature_pipeline.h"
 
-#include <chrono>
-
+#include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
 
 namespace loopdetect::cli {
@@ -32,7 +31,7 @@ FeaturePipeline::Item FeaturePipeline::Next(std::size_t i) {
 }
 
 FeaturePipeline::Item FeaturePipeline::Extract(std::size_t i) {
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = internal::SteadyClock::now();
   Item item;
   const cv::Mat image = dataset_.LoadImage(i);
   try {
@@ -40,7 +39,7 @@ FeaturePipeline::Item FeaturePipeline::Extract(std::size_t i) {
   } catch (const InvalidArgumentError& e) {
     throw IoError(dataset_.frame(i).image_path + ": " + e.what());
   }
-  item.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  item.ms = internal::MillisecondsSince(start);
   return item;
 }
 

@@ -6,23 +6,18 @@
 #include <sstream>
 
 #include "tools/json_text.h"
+#include "tools/text_format.h"
 
 namespace loopdetect::cli {
 namespace {
 
-std::string Num(double v, const char* fmt = "%.2f") {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), fmt, v);
-  return buffer;
-}
-
 std::string Percent(std::int64_t part, std::int64_t whole) {
-  return whole == 0 ? "-" : Num(100.0 * static_cast<double>(part) / static_cast<double>(whole), "%.1f%%");
+  return whole == 0 ? "-" : FormatNumber("%.1f%%", 100.0 * static_cast<double>(part) / static_cast<double>(whole));
 }
 
 std::string Rule(const GroundTruthOptions& r) {
-  return "radius " + Num(r.radius_m, "%g") + " m, min gap " + Num(r.min_gap_s, "%g") + " s, min travel " +
-         Num(r.min_travel_m, "%g") + " m";
+  return "radius " + FormatNumber("%g", r.radius_m) + " m, min gap " + FormatNumber("%g", r.min_gap_s) + " s, min travel " +
+         FormatNumber("%g", r.min_travel_m) + " m";
 }
 
 }  // namespace
@@ -43,13 +38,15 @@ void PrintGroundTruthComparison(std::ostream& out, const GtCompareSources& sourc
       << "  not eligible:           " << c.published_not_eligible() << " (" << Percent(c.published_not_eligible(), c.published_pairs)
       << "): too close in time " << c.published_too_close_in_time << ", too little travel " << c.published_too_little_travel
       << ", no position " << c.published_without_position << "\n"
-      << "  smallest gap / travel:  " << Num(c.published_min_gap_s) << " s / " << Num(c.published_min_travel_m) << " m\n"
+      << "  smallest gap / travel:  " << FormatNumber("%.2f", c.published_min_gap_s) << " s / "
+      << FormatNumber("%.2f", c.published_min_travel_m) << " m\n"
       << "loop frames: " << c.common_frames << " in both; ours also published as a query: "
       << Percent(c.common_frames, c.pose_loop_frames) << " (" << c.pose_loop_frames_not_published
       << " missing); published queries that are ours: " << Percent(c.common_frames, c.published_query_frames) << " ("
       << c.published_query_frames_not_pose_loops << " not)\n"
-      << "published pair distances (m, " << d.count << " pairs with positions): min " << Num(d.min_m) << ", median "
-      << Num(d.median_m) << ", p90 " << Num(d.p90_m) << ", p95 " << Num(d.p95_m) << ", max " << Num(d.max_m) << "\n";
+      << "published pair distances (m, " << d.count << " pairs with positions): min " << FormatNumber("%.2f", d.min_m)
+      << ", median " << FormatNumber("%.2f", d.median_m) << ", p90 " << FormatNumber("%.2f", d.p90_m) << ", p95 "
+      << FormatNumber("%.2f", d.p95_m) << ", max " << FormatNumber("%.2f", d.max_m) << "\n";
   const std::int64_t largest = std::max<std::int64_t>(
       d.beyond, d.histogram.empty() ? 0 : *std::max_element(d.histogram.begin(), d.histogram.end()));
   auto bar = [&](std::int64_t n) { return std::string(largest == 0 ? 0 : static_cast<std::size_t>(40 * n / largest), '#'); };
@@ -67,8 +64,9 @@ void PrintGroundTruthComparison(std::ostream& out, const GtCompareSources& sourc
   if (c.sweep.empty()) return;
   const RadiusAgreement& bp = c.sweep[static_cast<std::size_t>(c.best_pair_f1)];
   const RadiusAgreement& bf = c.sweep[static_cast<std::size_t>(c.best_frame_f1)];
-  out << "radius sweep (same gap and travel): best pair F1 " << Num(bp.pair_f1, "%.3f") << " at " << Num(bp.radius_m, "%g")
-      << " m, best frame F1 " << Num(bf.frame_f1, "%.3f") << " at " << Num(bf.radius_m, "%g") << " m\n"
+  out << "radius sweep (same gap and travel): best pair F1 " << FormatNumber("%.3f", bp.pair_f1) << " at "
+      << FormatNumber("%g", bp.radius_m) << " m, best frame F1 " << FormatNumber("%.3f", bf.frame_f1) << " at "
+      << FormatNumber("%g", bf.radius_m) << " m\n"
       << "  radius_m  pose_pairs  common_pairs  pair_f1  loop_frames  common_frames  frame_f1\n";
   for (const RadiusAgreement& a : c.sweep) {
     char row[160];

@@ -2,13 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/errors.h"
+#include "tools/text_format.h"
 
 namespace loopdetect::cli {
 namespace {
@@ -25,12 +25,6 @@ void WritePng(const std::string& path, const cv::Mat& img) {
   std::vector<unsigned char> bytes;
   if (!cv::imencode(".png", img, bytes)) throw IoError(path + ": PNG encoding failed");
   internal::WriteFileAtomically(path, std::string(bytes.begin(), bytes.end()));
-}
-
-std::string Fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof(b), f, v);
-  return b;
 }
 
 // A "nice" tick step (1, 2 or 5 x 10^n) giving about `target` ticks over `range`.
@@ -75,12 +69,12 @@ void WriteTrajectoryPlot(const std::string& path, const std::string& title, cons
   for (double v = std::ceil(x0 / step) * step; v <= x1; v += step) {
     const int x = static_cast<int>(left + (v - x0) * scale);
     cv::line(img, {x, top}, {x, H - bottom}, kLightGrey, 1);
-    Text(img, Fmt("%.0f", v), {x - 12, H - bottom + 18}, 0.4, kGrey);
+    Text(img, FormatNumber("%.0f", v), {x - 12, H - bottom + 18}, 0.4, kGrey);
   }
   for (double v = std::ceil(y0 / step) * step; v <= y1; v += step) {
     const int y = static_cast<int>(H - bottom - (v - y0) * scale);
     cv::line(img, {left, y}, {W - right, y}, kLightGrey, 1);
-    Text(img, Fmt("%.0f", v), {8, y + 4}, 0.4, kGrey);
+    Text(img, FormatNumber("%.0f", v), {8, y + 4}, 0.4, kGrey);
   }
   Text(img, std::string("x [m]"), {(W - right) / 2, H - 15}, 0.5, kGrey);
   Text(img, vertical == 2 ? "z [m]" : "y [m]", {8, top - 10}, 0.5, kGrey);
@@ -164,11 +158,11 @@ void WritePrPlot(const std::string& path, const std::string& title, const std::v
   const double rs = (1 - r0) > 0.45 ? 0.1 : 0.05, ps = (1 - p0) > 0.45 ? 0.1 : 0.05;
   for (double v = r0; v <= 1 + 1e-9; v += rs) {
     cv::line(img, P(v, p0), P(v, 1), kLightGrey, 1);
-    Text(img, Fmt("%.2f", v), P(v, p0) + cv::Point(-14, 20), 0.45, kGrey);
+    Text(img, FormatNumber("%.2f", v), P(v, p0) + cv::Point(-14, 20), 0.45, kGrey);
   }
   for (double v = p0; v <= 1 + 1e-9; v += ps) {
     cv::line(img, P(r0, v), P(1, v), kLightGrey, 1);
-    Text(img, Fmt("%.2f", v), P(r0, v) + cv::Point(-45, 5), 0.45, kGrey);
+    Text(img, FormatNumber("%.2f", v), P(r0, v) + cv::Point(-45, 5), 0.45, kGrey);
   }
   cv::rectangle(img, P(r0, 1), P(1, p0), kBlack, 1);
   Text(img, "recall", {W / 2 - 20, H - 20}, 0.6);

@@ -1,22 +1,16 @@
 #include "tools/report.h"
 
-#include <cstdio>
 #include <sstream>
 
 #include "loopdetect/core/file_util.h"
+#include "tools/text_format.h"
 
 namespace loopdetect::cli {
 namespace {
 
-std::string F(const char* fmt, double v) {
-  char b[64];
-  std::snprintf(b, sizeof(b), fmt, v);
-  return b;
-}
-
 void MetricsRow(std::ostringstream& md, const std::string& name, const DetectionMetrics& m) {
-  md << "| " << name << " | " << m.tp << " | " << m.fp << " | " << m.fn << " | " << F("%.4f", m.precision) << " | "
-     << F("%.4f", m.recall) << " | " << F("%.4f", m.f1) << " |\n";
+  md << "| " << name << " | " << m.tp << " | " << m.fp << " | " << m.fn << " | " << FormatNumber("%.4f", m.precision) << " | "
+     << FormatNumber("%.4f", m.recall) << " | " << FormatNumber("%.4f", m.f1) << " |\n";
 }
 
 void ConfigSection(std::ostringstream& md, const RunConfig& config) {
@@ -28,7 +22,8 @@ void ConfigSection(std::ostringstream& md, const RunConfig& config) {
 void WriteRunReport(const std::string& out_dir, const RunConfig& config, const RunOutputs& outputs, std::size_t frames,
                     double wall_s) {
   std::ostringstream md;
-  md << "# loopdetect run: " << config.dataset.root << "\n\n" << frames << " frames in " << F("%.1f", wall_s) << " s.\n\n";
+  md << "# loopdetect run: " << config.dataset.root << "\n\n"
+     << frames << " frames in " << FormatNumber("%.1f", wall_s) << " s.\n\n";
   md << "![trajectory with detected loops](trajectory.png)\n\n## Detection\n\n";
   if (outputs.metrics) {
     md << "Ground truth: " << outputs.ground_truth_source << "; " << outputs.metrics->gt_loop_frames
@@ -40,7 +35,8 @@ void WriteRunReport(const std::string& out_dir, const RunConfig& config, const R
   }
   md << "\n## Time per frame (ms)\n\n| stage | median | p95 | mean |\n|---|---|---|---|\n";
   for (const StageSummary& s : outputs.stages)
-    md << "| " << s.name << " | " << F("%.3f", s.median_ms) << " | " << F("%.3f", s.p95_ms) << " | " << F("%.3f", s.mean_ms) << " |\n";
+    md << "| " << s.name << " | " << FormatNumber("%.3f", s.median_ms) << " | " << FormatNumber("%.3f", s.p95_ms) << " | "
+       << FormatNumber("%.3f", s.mean_ms) << " |\n";
   ConfigSection(md, config);
   internal::WriteFileAtomically(out_dir + "/report.md", md.str());
 }
@@ -48,16 +44,18 @@ void WriteRunReport(const std::string& out_dir, const RunConfig& config, const R
 void WriteSweepReport(const std::string& out_dir, const RunConfig& config, const std::vector<PrPoint>& points,
                       const PrSummary& summary, int shown_setting, double seconds) {
   std::ostringstream md;
-  md << "# loopdetect sweep: " << config.dataset.root << "\n\n" << points.size() << " settings in " << F("%.1f", seconds) << " s.\n\n";
+  md << "# loopdetect sweep: " << config.dataset.root << "\n\n"
+     << points.size() << " settings in " << FormatNumber("%.1f", seconds) << " s.\n\n";
   md << "![precision / recall](pr.png)\n\n";
   if (summary.best_recall_at_full_precision_index >= 0) {
-    md << "Best recall at 100 % precision: **" << F("%.4f", summary.best_recall_at_full_precision) << "** ("
+    md << "Best recall at 100 % precision: **" << FormatNumber("%.4f", summary.best_recall_at_full_precision) << "** ("
        << points[static_cast<std::size_t>(summary.best_recall_at_full_precision_index)].setting << ").  \n";
   } else {
     md << "No setting reaches 100 % precision.  \n";
   }
-  md << "Best F1: **" << F("%.4f", summary.best_f1) << "** (" << points[static_cast<std::size_t>(summary.best_f1_index)].setting
-     << ").  \nArea under the PR curve: " << F("%.4f", summary.area_under_curve) << ".\n\n";
+  md << "Best F1: **" << FormatNumber("%.4f", summary.best_f1) << "** ("
+     << points[static_cast<std::size_t>(summary.best_f1_index)].setting
+     << ").  \nArea under the PR curve: " << FormatNumber("%.4f", summary.area_under_curve) << ".\n\n";
   md << "| setting | TP | FP | FN | precision | recall | F1 |\n|---|---|---|---|---|---|---|\n";
   for (const PrPoint& p : points) MetricsRow(md, p.setting, p.metrics);
   md << "\n## Loops at " << points[static_cast<std::size_t>(shown_setting)].setting << "\n\n![trajectory](trajectory.png)\n";

@@ -2,13 +2,13 @@
 // images come in groups (UKBench): every image is added, then every image queries all of them.
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <filesystem>
 #include <iostream>
 #include <set>
 
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/core/parallel.h"
+#include "loopdetect/core/timing.h"
 #include "loopdetect/database.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/features.h"
@@ -36,10 +36,11 @@ struct RetrievalArgs {
   std::string out;
 };
 
-using Clock = std::chrono::steady_clock;
+using internal::MillisecondsSince;
+using internal::SteadyClock;
 
-double Ms(Clock::time_point since) { return std::chrono::duration<double, std::milli>(Clock::now() - since).count(); }
-
+// The median proper (of an even count, the mean of the two middle ones), unlike
+// internal::UpperMedian of the benchmarks.
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -98,7 +99,7 @@ std::shared_ptr<const Vocabulary> GetVocabulary(const RetrievalArgs& args, const
 }
 
 int RunRetrieval(const RetrievalArgs& args) {
-  const auto wall_start = Clock::now();
+  const auto wall_start = SteadyClock::now();
   FeatureExtractorOptions feature_options;
   feature_options.num_features = args.num_features;
   feature_options.Check();
@@ -125,9 +126,9 @@ int RunRetrieval(const RetrievalArgs& args) {
     internal::ParallelForChunks(n, internal::ResolveThreads(args.threads), 2, [&](std::size_t begin, std::size_t end) {
       const FeatureExtractor extractor(feature_options);
       for (std::size_t i = begin; i < end; ++i) {
-        const auto start = Clock::now();
+        const auto start = SteadyClock::now();
         descriptors[i] = extractor.ExtractFromFile(paths[i]).descriptors;
-        feature_ms[i] = Ms(start);
+        feature_ms[i] = MillisecondsSince(start);
         bar.Update(++done);
       }
     });
@@ -148,19 +149,19 @@ int RunRetrieval(const RetrievalArgs& args) {
   std::vector<BowVector> bows(n);
   std::vector<double> add_ms(n), query_ms(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const auto start = Clock::now();
+    const auto start = SteadyClock::now();
     bows[i] = vocabulary->Transform(descriptors[i]);
     database.Add(bows[i], FeatureVector{});
-    add_ms[i] = Ms(start);
+    add_ms[i] = MillisecondsSince(start);
   }
   run.rankings.resize(n);
   std::vector<std::vector<int>> ranked_ids(n);
   std::vector<char> listed(n);
   for (std::size_t q = 0; q < n; ++q) {
-    const auto start = Clock::now();
+    const auto start = SteadyClock::now();
     const std::vector<QueryResult> results =
         database.Query(bows[q], static_cast<int>(n), static_cast<std::int64_t>(n) - 1);
-    query_ms[q] = Ms(start);
+    query_ms[q] = MillisecondsSince(start);
     run.self_first += !results.empty() && results.front().frame == q;
     std::vector<QueryResult>& ranking = run.rankings[q];
     std::fill(listed.begin(), listed.end(), 0);
@@ -178,7 +179,7 @@ int RunRetrieval(const RetrievalArgs& args) {
   run.add_ms = Median(add_ms);
   run.query_ms = Median(query_ms);
   run.scores = ScoreRankings(ranked_ids, run.groups);
-  run.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+  run.wall_s = internal::SecondsSince(wall_start);
 
   PrintRetrievalSummary(std::cout, run);
   if (!args.out.empty()) {

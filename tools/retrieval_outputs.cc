@@ -1,19 +1,13 @@
 #include "tools/retrieval_outputs.h"
 
-#include <cstdio>
 #include <ostream>
 #include <sstream>
 
 #include "tools/json_text.h"
+#include "tools/text_format.h"
 
 namespace loopdetect::cli {
 namespace {
-
-std::string Num(double v, const char* fmt) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), fmt, v);
-  return buffer;
-}
 
 // CSV field: quoted when it holds a comma, quote or line break.
 std::string CsvField(const std::string& s) {
@@ -30,18 +24,18 @@ void PrintRetrievalSummary(std::ostream& out, const RetrievalRun& run) {
   out << "images: " << run.images.size() << " (" << run.images_dir << ")\n"
       << "ground truth: " << run.groups_file << "\n"
       << "vocabulary: " << run.vocabulary << ", " << run.words << " words\n"
-      << "features: " << run.num_features << " ORB requested, " << Num(run.mean_features, "%.1f") << " found per image\n"
+      << "features: " << run.num_features << " ORB requested, " << FormatNumber("%.1f", run.mean_features) << " found per image\n"
       << "queries: " << s.queries << " scored";
   if (s.queries_without_relevant > 0) out << ", " << s.queries_without_relevant << " without another image of their group";
   out << "\n"
-      << "top1_accuracy: " << Num(s.top1_accuracy, "%.4f") << "\n"
-      << "top5_accuracy: " << Num(s.top5_accuracy, "%.4f") << "\n"
-      << "mAP: " << Num(s.mean_average_precision, "%.4f") << "\n"
-      << "ns_score: " << Num(s.ns_score, "%.3f") << " (of 4; the query counts as its own first result: it was for "
+      << "top1_accuracy: " << FormatNumber("%.4f", s.top1_accuracy) << "\n"
+      << "top5_accuracy: " << FormatNumber("%.4f", s.top5_accuracy) << "\n"
+      << "mAP: " << FormatNumber("%.4f", s.mean_average_precision) << "\n"
+      << "ns_score: " << FormatNumber("%.3f", s.ns_score) << " (of 4; the query counts as its own first result: it was for "
       << run.self_first << " of " << run.images.size() << " queries)\n"
-      << "median ms per image: features " << Num(run.features_ms, "%.2f") << ", add " << Num(run.add_ms, "%.3f")
-      << ", query " << Num(run.query_ms, "%.3f") << "\n"
-      << "wall_seconds: " << Num(run.wall_s, "%.1f") << "\n";
+      << "median ms per image: features " << FormatNumber("%.2f", run.features_ms) << ", add " << FormatNumber("%.3f", run.add_ms)
+      << ", query " << FormatNumber("%.3f", run.query_ms) << "\n"
+      << "wall_seconds: " << FormatNumber("%.1f", run.wall_s) << "\n";
 }
 
 std::string RetrievalJson(const RetrievalRun& run) {
@@ -79,7 +73,7 @@ std::string RankingCsv(const RetrievalRun& run, int depth) {
     const std::size_t n = depth > 0 ? std::min(ranking.size(), static_cast<std::size_t>(depth)) : ranking.size();
     for (std::size_t r = 0; r < n; ++r) {
       csv << CsvField(run.images[q]) << ',' << r + 1 << ',' << CsvField(run.images[ranking[r].frame]) << ','
-          << Num(ranking[r].score, "%.6f") << '\n';
+          << FormatNumber("%.6f", ranking[r].score) << '\n';
     }
   }
   return csv.str();

@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <chrono>
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
@@ -20,12 +19,14 @@
 #include "loopdetect/config.h"
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/core/parallel.h"
+#include "loopdetect/core/timing.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/ground_truth.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/metrics.h"
 #include "loopdetect/core/checksum.h"
 #include "tools/commands.h"
+#include "tools/common_run_options.h"
 #include "tools/feature_cache.h"
 #include "tools/feature_pipeline.h"
 #include "tools/progress_bar.h"
@@ -37,11 +38,7 @@ namespace loopdetect::cli {
 namespace {
 
 struct RunArgs {
-  std::string config;
-  std::string dataset_root;
-  std::string sequence;
-  std::string vocabulary;
-  std::vector<std::string> sets;
+  CommonRunArguments common;
   std::string out;
   std::string cache;
   int checkpoint_every = 0;
@@ -122,12 +119,7 @@ void SaveCheckpoint(const std::string& out, const LoopDetector& detector, const 
 }
 
 int RunDetector(const RunArgs& args) {
-  std::vector<std::string> overrides;
-  if (!args.dataset_root.empty()) overrides.push_back("dataset.root=" + args.dataset_root);
-  if (!args.sequence.empty()) overrides.push_back("dataset.sequence=" + args.sequence);
-  if (!args.vocabulary.empty()) overrides.push_back("vocabulary.file=" + args.vocabulary);
-  overrides.insert(overrides.end(), args.sets.begin(), args.sets.end());
-  const RunConfig config = LoadRunConfig(args.config, overrides);
+  const RunConfig config = LoadRunConfig(args.common.config, CommonOverrides(args.common));
   PrepareOutputFolder(args.out);
   const std::string checkpoint = args.out + "/checkpoint.ldck";
   const std::string config_yaml = ConfigToYaml(config);
@@ -138,7 +130,7 @@ int RunDetector(const RunArgs& args) {
   }
   // Written first, so that --resume can check it continues the same configuration.
   internal::WriteFileAtomically(args.out + "/config.yaml", config_yaml);
-  const auto wall_start = std::chrono::steady_clock::now();
+  const auto wall_start = internal::SteadyClock::now();
 
   const Dataset dataset = Dataset::Open(config.dataset);
   for (const std::string& w : dataset.warnings()) std::cerr << "warning: " << w << "\n";
@@ -197,7 +189,7 @@ int RunDetector(const RunArgs& args) {
     if (!args.cache.empty() && !cached && first == 0) SaveCachedFeatures(args.cache, feature_key, to_cache);
   }
   if (args.checkpoint_every > 0) SaveCheckpoint(args.out, *detector, dataset, results);  // complete: --resume has nothing left
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  const double wall_s = internal::SecondsSince(wall_start);
 
   RunOutputs outputs = WriteRunOutputs(args.out, config, dataset, results);
   WriteRunReport(args.out, config, outputs, results.size(), wall_s);
@@ -210,11 +202,11 @@ int RunDetector(const RunArgs& args) {
 void AddRunCommand(CLI::App& app, Action* action) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* run = app.add_subcommand("run", "Detect loops along a dataset and score them against the ground truth");
-  run->add_option("--config", args->config, "YAML configuration (see config/)")->required()->check(CLI::ExistingFile);
-  run->add_option("--dataset-root", args->dataset_root, "Overrides dataset.root");
-  run->add_option("--sequence", args->sequence, "Overrides dataset.sequence (KITTI)");
-  run->add_option("--vocab", args->vocabulary, "Overrides vocabulary.file");
-  run->add_option("--set", args->sets, "Overrides any key: --set detector.alpha=0.4 (repeatable)");
+  CommonRunOptionsHelp help;
+  help.config = "YAML configuration (see config/)";
+  help.sequence = "Overrides dataset.sequence (KITTI)";
+  help.set = "Overrides any key: --set detector.alpha=0.4 (repeatable)";
+  AddCommonRunOptions(*run, &args->common, help);
   run->add_option("--out", args->out, "Output folder")->required();
   run->add_option("--cache", args->cache, "Cache folder for features and in-sequence vocabularies (reused across runs)");
   run->add_option("--checkpoint-every", args->checkpoint_every,

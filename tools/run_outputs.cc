@@ -12,15 +12,10 @@
 
 #include "loopdetect/core/file_util.h"
 #include "tools/plots.h"
+#include "tools/text_format.h"
 
 namespace loopdetect::cli {
 namespace {
-
-std::string Format(const char* fmt, double v) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), fmt, v);
-  return buffer;
-}
 
 std::int64_t DatasetIndex(const Dataset& dataset, std::int64_t position) {
   return position < 0 ? -1 : dataset.frame(static_cast<std::size_t>(position)).index;
@@ -32,19 +27,20 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
          "consistent_entries,matches,features,flow_px,has_pose,match_center_x,match_center_y,match_center_z,"
          "rotation_deg,neighbour_inlier_ratio\n";
   for (const DetectionResult& r : results) {
-    csv << dataset.frame(r.query).index << ',' << Format("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
-        << DatasetIndex(dataset, r.status == DetectionStatus::kLoop ? r.match : -1) << ',' << Format("%.6g", r.score) << ',' << Format("%.6g", r.nss) << ','
-        << r.verification.num_inliers << ',' << DatasetIndex(dataset, r.candidate) << ',' << Format("%.6g", r.expected_score)
-        << ',' << DatasetIndex(dataset, r.island_first) << ',' << DatasetIndex(dataset, r.island_last) << ','
-        << r.consistent_entries << ',' << r.verification.num_matches << ',' << r.num_features << ','
-        << Format("%.2f", r.inlier_flow_px) << ',';
+    csv << dataset.frame(r.query).index << ',' << FormatNumber("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
+        << DatasetIndex(dataset, r.status == DetectionStatus::kLoop ? r.match : -1) << ',' << FormatNumber("%.6g", r.score) << ','
+        << FormatNumber("%.6g", r.nss) << ',' << r.verification.num_inliers << ',' << DatasetIndex(dataset, r.candidate) << ','
+        << FormatNumber("%.6g", r.expected_score) << ',' << DatasetIndex(dataset, r.island_first) << ','
+        << DatasetIndex(dataset, r.island_last) << ',' << r.consistent_entries << ',' << r.verification.num_matches << ','
+        << r.num_features << ',' << FormatNumber("%.2f", r.inlier_flow_px) << ',';
     // Direction of the match camera's centre in the query camera's frame (unit, monocular).
     const GeometricVerificationResult& v = r.verification;
     const Eigen::Vector3d c = v.has_pose ? Eigen::Vector3d(-(v.rotation.transpose() * v.translation)) : Eigen::Vector3d::Zero();
     const double cos_angle = std::clamp((v.rotation.trace() - 1.0) / 2.0, -1.0, 1.0);
-    csv << (v.has_pose ? 1 : 0) << ',' << Format("%.4f", c.x()) << ',' << Format("%.4f", c.y()) << ','
-        << Format("%.4f", c.z()) << ',' << Format("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << ','
-        << Format("%.3f", r.neighbour_inlier_ratio) << '\n';
+    csv << (v.has_pose ? 1 : 0) << ',' << FormatNumber("%.4f", c.x()) << ',' << FormatNumber("%.4f", c.y()) << ','
+        << FormatNumber("%.4f", c.z()) << ','
+        << FormatNumber("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << ','
+        << FormatNumber("%.3f", r.neighbour_inlier_ratio) << '\n';
   }
   return csv.str();
 }
@@ -56,19 +52,21 @@ std::string FrameTimesCsv(const Dataset& dataset, const std::vector<DetectionRes
   csv << "frame,features_ms,transform_ms,query_ms,islands_ms,verification_ms,total_ms\n";
   for (const DetectionResult& r : results) {
     const StageTimes& t = r.times;
-    csv << dataset.frame(r.query).index << ',' << Format("%.3f", t.features_ms) << ',' << Format("%.3f", t.transform_ms) << ','
-        << Format("%.3f", t.query_ms) << ',' << Format("%.3f", t.islands_ms) << ',' << Format("%.3f", t.verification_ms) << ','
-        << Format("%.3f", t.total_ms) << '\n';
+    csv << dataset.frame(r.query).index << ',' << FormatNumber("%.3f", t.features_ms) << ','
+        << FormatNumber("%.3f", t.transform_ms) << ',' << FormatNumber("%.3f", t.query_ms) << ','
+        << FormatNumber("%.3f", t.islands_ms) << ',' << FormatNumber("%.3f", t.verification_ms) << ','
+        << FormatNumber("%.3f", t.total_ms) << '\n';
   }
   return csv.str();
 }
 
 std::string MetricsJson(const DetectionMetrics& m, const std::string& source) {
   std::ostringstream j;
-  j << "{\n  \"tp\": " << m.tp << ",\n  \"fp\": " << m.fp << ",\n  \"fn\": " << m.fn << ",\n  \"precision\": "
-    << Format("%.6f", m.precision) << ",\n  \"recall\": " << Format("%.6f", m.recall) << ",\n  \"f1\": " << Format("%.6f", m.f1)
-    << ",\n  \"frames\": " << m.frames << ",\n  \"gt_loop_frames\": " << m.gt_loop_frames << ",\n  \"ignored\": " << m.ignored
-    << ",\n  \"ground_truth\": \"" << source << "\"\n}\n";
+  j << "{\n  \"tp\": " << m.tp << ",\n  \"fp\": " << m.fp << ",\n  \"fn\": " << m.fn
+    << ",\n  \"precision\": " << FormatNumber("%.6f", m.precision) << ",\n  \"recall\": " << FormatNumber("%.6f", m.recall)
+    << ",\n  \"f1\": " << FormatNumber("%.6f", m.f1) << ",\n  \"frames\": " << m.frames
+    << ",\n  \"gt_loop_frames\": " << m.gt_loop_frames << ",\n  \"ignored\": " << m.ignored << ",\n  \"ground_truth\": \""
+    << source << "\"\n}\n";
   return j.str();
 }
 
@@ -76,8 +74,8 @@ std::string TimingJson(const std::vector<StageSummary>& stages, std::size_t fram
   std::ostringstream j;
   j << "{\n  \"frames\": " << frames;
   for (const StageSummary& s : stages) {
-    j << ",\n  \"" << s.name << "\": {\"median_ms\": " << Format("%.4f", s.median_ms) << ", \"p95_ms\": " << Format("%.4f", s.p95_ms)
-      << ", \"mean_ms\": " << Format("%.4f", s.mean_ms) << "}";
+    j << ",\n  \"" << s.name << "\": {\"median_ms\": " << FormatNumber("%.4f", s.median_ms)
+      << ", \"p95_ms\": " << FormatNumber("%.4f", s.p95_ms) << ", \"mean_ms\": " << FormatNumber("%.4f", s.mean_ms) << "}";
   }
   j << "\n}\n";
   return j.str();
@@ -98,8 +96,9 @@ std::optional<GroundTruth> BuildGroundTruth(const RunConfig& config, const Datas
     return GroundTruth::FromPairs(LoadGroundTruthPairs(config.ground_truth_pairs), dataset.frames(), config.ground_truth.min_gap_s);
   }
   if (!dataset.has_positions()) return std::nullopt;
-  *source = "poses: radius " + Format("%g", config.ground_truth.radius_m) + " m, min gap " +
-            Format("%g", config.ground_truth.min_gap_s) + " s, min travel " + Format("%g", config.ground_truth.min_travel_m) + " m";
+  *source = "poses: radius " + FormatNumber("%g", config.ground_truth.radius_m) + " m, min gap " +
+            FormatNumber("%g", config.ground_truth.min_gap_s) + " s, min travel " +
+            FormatNumber("%g", config.ground_truth.min_travel_m) + " m";
   return GroundTruth::FromPositions(dataset.frames(), config.ground_truth);
 }
 
@@ -152,7 +151,8 @@ RunOutputs WriteRunOutputs(const std::string& out_dir, const RunConfig& config, 
   }
   std::string title = "loops along " + std::filesystem::path(config.dataset.root).filename().string();
   if (outputs.metrics)
-    title += ": precision " + Format("%.3f", outputs.metrics->precision) + ", recall " + Format("%.3f", outputs.metrics->recall);
+    title += ": precision " + FormatNumber("%.3f", outputs.metrics->precision) + ", recall " +
+             FormatNumber("%.3f", outputs.metrics->recall);
   WriteTrajectoryPlot(out_dir + "/trajectory.png", title, dataset, results, gt);
   return outputs;
 }
@@ -161,8 +161,8 @@ void PrintRunSummary(std::ostream& out, const RunConfig& config, const Dataset& 
                      const std::vector<DetectionResult>& results, const RunOutputs& outputs, double wall_s) {
   std::map<std::string, int> statuses;
   for (const DetectionResult& r : results) ++statuses[ToString(r.status)];
-  out << "loopdetect run: " << results.size() << " frames of " << config.dataset.root << " (" << DatasetTypeName(config.dataset.type)
-      << ") in " << Format("%.1f", wall_s) << " s\n";
+  out << "loopdetect run: " << results.size() << " frames of " << config.dataset.root << " ("
+      << DatasetTypeName(config.dataset.type) << ") in " << FormatNumber("%.1f", wall_s) << " s\n";
   out << "  alpha " << config.detector.alpha << ", k " << config.detector.k << ", min inliers "
       << config.detector.verification.min_inliers << ", verify candidates " << config.detector.verify_candidates << "\n";
   out << "  statuses:";
@@ -172,13 +172,14 @@ void PrintRunSummary(std::ostream& out, const RunConfig& config, const Dataset& 
     const DetectionMetrics& m = *outputs.metrics;
     out << "  ground truth: " << outputs.ground_truth_source << "; " << m.gt_loop_frames << " frames with a true loop\n";
     out << "  TP " << m.tp << "  FP " << m.fp << "  FN " << m.fn << "  ignored " << m.ignored << "\n";
-    out << "  precision " << Format("%.4f", m.precision) << "  recall " << Format("%.4f", m.recall) << "  F1 "
-        << Format("%.4f", m.f1) << "\n";
+    out << "  precision " << FormatNumber("%.4f", m.precision) << "  recall " << FormatNumber("%.4f", m.recall) << "  F1 "
+        << FormatNumber("%.4f", m.f1) << "\n";
   } else {
     out << "  no ground truth (the dataset has no positions and no pairs file was given)\n";
   }
   out << "  per-frame ms (median / p95):";
-  for (const StageSummary& s : outputs.stages) out << " " << s.name << " " << Format("%.2f", s.median_ms) << "/" << Format("%.2f", s.p95_ms);
+  for (const StageSummary& s : outputs.stages)
+    out << " " << s.name << " " << FormatNumber("%.2f", s.median_ms) << "/" << FormatNumber("%.2f", s.p95_ms);
   out << "\n";
   (void)dataset;
 }

@@ -3,7 +3,6 @@
 // once (features and vocabulary also cached on disk with --cache) and shared, as are geometric
 // verifications per (query, candidate) pair, so a 12-value sweep costs little more than one run.
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -14,11 +13,13 @@
 #include "loopdetect/config.h"
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/core/parallel.h"
+#include "loopdetect/core/timing.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/metrics.h"
 #include "loopdetect/pr_curve.h"
 #include "tools/commands.h"
+#include "tools/common_run_options.h"
 #include "tools/feature_cache.h"
 #include "tools/feature_pipeline.h"
 #include "tools/plots.h"
@@ -26,16 +27,13 @@
 #include "tools/report.h"
 #include "tools/run_outputs.h"
 #include "tools/run_setup.h"
+#include "tools/text_format.h"
 
 namespace loopdetect::cli {
 namespace {
 
 struct SweepArgs {
-  std::string config;
-  std::string dataset_root;
-  std::string sequence;
-  std::string vocabulary;
-  std::vector<std::string> sets;
+  CommonRunArguments common;
   std::vector<std::string> params;
   std::string cache;
   std::string out;
@@ -46,12 +44,6 @@ struct Param {
   std::string key;
   std::vector<std::string> values;
 };
-
-std::string FormatNumber(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.10g", v);
-  return buffer;
-}
 
 // "key=a:b:step" (inclusive numeric range) or "key=v1,v2,...".
 Param ParseParam(const std::string& text) {
@@ -71,7 +63,7 @@ Param ParseParam(const std::string& text) {
       throw InvalidArgumentError("--param " + text + ": expected start:stop:step with step > 0 and stop >= start");
     const auto count = static_cast<long>(std::floor((stop - start) / step + 1e-9)) + 1;
     if (count > 1000) throw InvalidArgumentError("--param " + text + ": more than 1000 values");
-    for (long i = 0; i < count; ++i) p.values.push_back(FormatNumber(start + static_cast<double>(i) * step));
+    for (long i = 0; i < count; ++i) p.values.push_back(FormatNumber("%.10g", start + static_cast<double>(i) * step));
   } else {
     std::stringstream list(spec);
     std::string v;
@@ -96,6 +88,13 @@ std::vector<std::vector<std::string>> Grid(const std::vector<Param>& params) {
   return grid;
 }
 
+// What BuildGroundTruth reads of a setting (the dataset aside) is the same in both.
+bool SameGroundTruthInputs(const RunConfig& a, const RunConfig& b) {
+  static_assert(sizeof(GroundTruthOptions) == 3 * sizeof(double), "compare every GroundTruthOptions field");
+  return a.ground_truth_pairs == b.ground_truth_pairs && a.ground_truth.radius_m == b.ground_truth.radius_m &&
+         a.ground_truth.min_gap_s == b.ground_truth.min_gap_s && a.ground_truth.min_travel_m == b.ground_truth.min_travel_m;
+}
+
 std::string Json(const std::string& s) {
   std::string out = "\"";
   for (char c : s) out += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
@@ -106,12 +105,7 @@ int RunSweep(const SweepArgs& args) {
   std::vector<Param> params;
   for (const std::string& text : args.params) params.push_back(ParseParam(text));
   if (params.empty()) throw InvalidArgumentError("sweep needs at least one --param");
-  std::vector<std::string> overrides;
-  if (!args.dataset_root.empty()) overrides.push_back("dataset.root=" + args.dataset_root);
-  if (!args.sequence.empty()) overrides.push_back("dataset.sequence=" + args.sequence);
-  if (!args.vocabulary.empty()) overrides.push_back("vocabulary.file=" + args.vocabulary);
-  overrides.insert(overrides.end(), args.sets.begin(), args.sets.end());
-  const RunConfig base = LoadRunConfig(args.config, overrides);
+  const RunConfig base = LoadRunConfig(args.common.config, CommonOverrides(args.common));
   const auto grid = Grid(params);
   // Every setting is checked before any work starts.
   std::vector<RunConfig> configs;
@@ -122,7 +116,7 @@ int RunSweep(const SweepArgs& args) {
     configs.push_back(c);
   }
   std::filesystem::create_directories(args.out);
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = internal::SteadyClock::now();
 
   const Dataset dataset = Dataset::Open(base.dataset);
   for (const std::string& w : dataset.warnings()) std::cerr << "warning: " << w << "\n";
@@ -143,16 +137,28 @@ int RunSweep(const SweepArgs& args) {
   }
   const auto vocabulary = RunVocabulary(base, dataset, args.out, args.cache, feature_key, &*features);
 
+  // Every setting's ground truth, before the detector runs: built once for the settings that
+  // share its inputs (all of them unless a ground_truth.* key is swept) and kept for the scoring.
+  std::vector<std::optional<GroundTruth>> truths;
+  std::vector<std::string> truth_sources;
+  std::vector<std::size_t> truth_of(configs.size());
+  for (std::size_t s = 0; s < configs.size(); ++s) {
+    std::size_t same = 0;
+    while (same < s && !SameGroundTruthInputs(configs[same], configs[s])) ++same;
+    if (same < s) {
+      truth_of[s] = truth_of[same];
+      continue;
+    }
+    std::string source;
+    auto g = BuildGroundTruth(configs[s], dataset, &source);
+    if (!g) throw IoError(base.dataset.root + ": sweep needs ground truth (poses or ground_truth.pairs_file)");
+    truth_of[s] = truths.size();
+    truths.push_back(std::move(g));
+    truth_sources.push_back(source);
+  }
   const auto replay = MakeReplayCache();
   // Settings run on all cores, sharing the replay cache; each setting's result depends only on
   // its own configuration, so the thread count changes the time, never the output.
-  std::optional<GroundTruth> gt;
-  std::string gt_source;
-  for (const RunConfig& c : configs) {
-    std::string source;
-    auto g = BuildGroundTruth(c, dataset, &source);
-    if (!g) throw IoError(base.dataset.root + ": sweep needs ground truth (poses or ground_truth.pairs_file)");
-  }
   std::vector<std::vector<DetectionResult>> results(configs.size());
   ProgressBar bar("sweep", configs.size() * dataset.size());
   std::atomic<std::size_t> frames_done{0};
@@ -171,16 +177,15 @@ int RunSweep(const SweepArgs& args) {
   std::vector<PrPoint> points;
   std::vector<std::string> labels;
   for (std::size_t s = 0; s < configs.size(); ++s) {
-    gt = BuildGroundTruth(configs[s], dataset, &gt_source);
     std::string setting, label;
     for (std::size_t p = 0; p < params.size(); ++p) {
       setting += (p ? " " : "") + params[p].key + "=" + grid[s][p];
       label += (p ? "," : "") + grid[s][p];
     }
-    points.push_back({setting, Evaluate(DetectedPairs(results[s]), static_cast<int>(results[s].size()), *gt)});
+    points.push_back({setting, Evaluate(DetectedPairs(results[s]), static_cast<int>(results[s].size()), *truths[truth_of[s]])});
     labels.push_back(label);
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = internal::SecondsSince(start);
   const PrSummary summary = SummarisePr(points);
 
   std::ostringstream csv;
@@ -196,39 +201,44 @@ int RunSweep(const SweepArgs& args) {
   internal::WriteFileAtomically(args.out + "/pr.csv", csv.str());
   auto setting_of = [&](int index) { return index < 0 ? std::string("null") : Json(points[static_cast<std::size_t>(index)].setting); };
   std::ostringstream json;
-  json << "{\n  \"settings\": " << points.size() << ",\n  \"best_recall_at_full_precision\": "
-       << FormatNumber(summary.best_recall_at_full_precision) << ",\n  \"best_recall_at_full_precision_setting\": "
-       << setting_of(summary.best_recall_at_full_precision_index) << ",\n  \"best_f1\": " << FormatNumber(summary.best_f1)
-       << ",\n  \"best_f1_setting\": " << setting_of(summary.best_f1_index) << ",\n  \"area_under_pr_curve\": "
-       << FormatNumber(summary.area_under_curve) << ",\n  \"ground_truth\": " << Json(gt_source) << ",\n  \"seconds\": "
-       << FormatNumber(seconds) << ",\n  \"verifications\": " << GetReplayCacheStats(*replay).verifications << ",\n  \"verifications_reused\": " << GetReplayCacheStats(*replay).reused
-       << "\n}\n";
+  json << "{\n  \"settings\": " << points.size()
+       << ",\n  \"best_recall_at_full_precision\": " << FormatNumber("%.10g", summary.best_recall_at_full_precision)
+       << ",\n  \"best_recall_at_full_precision_setting\": " << setting_of(summary.best_recall_at_full_precision_index)
+       << ",\n  \"best_f1\": " << FormatNumber("%.10g", summary.best_f1)
+       << ",\n  \"best_f1_setting\": " << setting_of(summary.best_f1_index)
+       << ",\n  \"area_under_pr_curve\": " << FormatNumber("%.10g", summary.area_under_curve)
+       << ",\n  \"ground_truth\": " << Json(truth_sources[truth_of.back()])
+       << ",\n  \"seconds\": " << FormatNumber("%.10g", seconds)
+       << ",\n  \"verifications\": " << GetReplayCacheStats(*replay).verifications
+       << ",\n  \"verifications_reused\": " << GetReplayCacheStats(*replay).reused << "\n}\n";
   internal::WriteFileAtomically(args.out + "/summary.json", json.str());
   const std::string name = std::filesystem::path(base.dataset.root).filename().string();
   WritePrPlot(args.out + "/pr.png", "precision / recall over " + params[0].key + " (" + name + ")", points, labels);
-  const int shown = summary.best_recall_at_full_precision_index >= 0 ? summary.best_recall_at_full_precision_index : summary.best_f1_index;
-  gt = BuildGroundTruth(configs[static_cast<std::size_t>(shown)], dataset, &gt_source);
+  const int shown =
+      summary.best_recall_at_full_precision_index >= 0 ? summary.best_recall_at_full_precision_index : summary.best_f1_index;
   WriteTrajectoryPlot(args.out + "/trajectory.png", "loops at " + points[static_cast<std::size_t>(shown)].setting, dataset,
-                      results[static_cast<std::size_t>(shown)], gt);
+                      results[static_cast<std::size_t>(shown)], truths[truth_of[static_cast<std::size_t>(shown)]]);
   internal::WriteFileAtomically(args.out + "/config.yaml", ConfigToYaml(base));
   WriteSweepReport(args.out, base, points, summary, shown, seconds);
 
   std::cout << "loopdetect sweep: " << points.size() << " settings over " << dataset.size() << " frames of " << base.dataset.root
-            << " in " << FormatNumber(std::round(seconds * 10) / 10) << " s (" << GetReplayCacheStats(*replay).verifications << " verifications, "
-            << GetReplayCacheStats(*replay).reused << " reused)\n";
+            << " in " << FormatNumber("%.10g", std::round(seconds * 10) / 10) << " s ("
+            << GetReplayCacheStats(*replay).verifications << " verifications, " << GetReplayCacheStats(*replay).reused
+            << " reused)\n";
   for (std::size_t s = 0; s < points.size(); ++s) {
     const DetectionMetrics& m = points[s].metrics;
     std::printf("  %-40s TP %4d FP %4d FN %4d  precision %.4f recall %.4f F1 %.4f\n", points[s].setting.c_str(), m.tp, m.fp, m.fn,
                 m.precision, m.recall, m.f1);
   }
   if (summary.best_recall_at_full_precision_index >= 0) {
-    std::cout << "  best recall at 100% precision: " << FormatNumber(summary.best_recall_at_full_precision) << " ("
+    std::cout << "  best recall at 100% precision: " << FormatNumber("%.10g", summary.best_recall_at_full_precision) << " ("
               << points[static_cast<std::size_t>(summary.best_recall_at_full_precision_index)].setting << ")\n";
   } else {
     std::cout << "  no setting reaches 100% precision\n";
   }
-  std::cout << "  best F1: " << FormatNumber(summary.best_f1) << " (" << points[static_cast<std::size_t>(summary.best_f1_index)].setting
-            << "), area under the PR curve " << FormatNumber(summary.area_under_curve) << "\n";
+  std::cout << "  best F1: " << FormatNumber("%.10g", summary.best_f1) << " ("
+            << points[static_cast<std::size_t>(summary.best_f1_index)].setting << "), area under the PR curve "
+            << FormatNumber("%.10g", summary.area_under_curve) << "\n";
   return kExitOk;
 }
 
@@ -237,11 +247,9 @@ int RunSweep(const SweepArgs& args) {
 void AddSweepCommand(CLI::App& app, Action* action) {
   auto args = std::make_shared<SweepArgs>();
   CLI::App* sweep = app.add_subcommand("sweep", "Precision/recall over a grid of detector settings, sharing all threshold-independent work");
-  sweep->add_option("--config", args->config, "YAML configuration")->required()->check(CLI::ExistingFile);
-  sweep->add_option("--dataset-root", args->dataset_root, "Overrides dataset.root");
-  sweep->add_option("--sequence", args->sequence, "Overrides dataset.sequence");
-  sweep->add_option("--vocab", args->vocabulary, "Overrides vocabulary.file");
-  sweep->add_option("--set", args->sets, "Overrides any key for every setting (repeatable)");
+  CommonRunOptionsHelp help;
+  help.set = "Overrides any key for every setting (repeatable)";
+  AddCommonRunOptions(*sweep, &args->common, help);
   sweep->add_option("--param", args->params, "key=start:stop:step or key=v1,v2,... (repeatable: a grid)")->required();
   sweep->add_option("--cache", args->cache, "Cache folder for features and in-sequence vocabularies");
   sweep->add_option("--out", args->out, "Output folder")->required();

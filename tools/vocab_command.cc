@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "loopdetect/core/parallel.h"
+#include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/features.h"
 #include "loopdetect/vocabulary.h"
@@ -70,10 +71,10 @@ int RunTrain(const TrainArgs& args) {
   std::size_t total = 0;
   for (const auto& d : descriptors) total += d.size();
   ProgressBar bar("k-means ", total * static_cast<std::size_t>(options.levels));
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = internal::SteadyClock::now();
   const Vocabulary vocabulary = Vocabulary::Train(descriptors, options, [&](std::size_t done, std::size_t) { bar.Update(done); });
   bar.Finish();
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = internal::SecondsSince(start);
   vocabulary.Save(args.out);
   std::cout << "vocabulary: " << args.out << "\n"
             << "images: " << images.size() << "\n"

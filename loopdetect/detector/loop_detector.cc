@@ -13,6 +13,7 @@
 
 #include "loopdetect/detector/loop_detector_impl.h"
 #include "loopdetect/core/checksum.h"
+#include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
 
 namespace loopdetect {
@@ -40,10 +41,6 @@ double MedianInlierFlow(const GeometricVerificationResult& v, const Features& qu
   }
   std::nth_element(flow.begin(), flow.begin() + static_cast<std::ptrdiff_t>(flow.size() / 2), flow.end());
   return flow[flow.size() / 2];
-}
-
-double MillisecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
 
 }  // namespace
@@ -112,7 +109,7 @@ void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, c
   }
   auto start = std::chrono::steady_clock::now();
   std::vector<QueryResult> matches = CachedQuery(bow, last);
-  r->times.query_ms = MillisecondsSince(start);
+  r->times.query_ms = internal::MillisecondsSince(start);
   if (matches.empty()) {
     r->status = DetectionStatus::kNoDatabaseResults;
     return;
@@ -120,7 +117,7 @@ void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, c
   start = std::chrono::steady_clock::now();
   auto stop = [&](DetectionStatus status) {
     r->status = status;
-    r->times.islands_ms = MillisecondsSince(start);
+    r->times.islands_ms = internal::MillisecondsSince(start);
   };
   r->candidate = matches.front().frame;
   r->score = matches.front().score;
@@ -148,10 +145,10 @@ void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, c
   r->score = island->best_score * factor;
   r->consistent_entries = window.Update(*island, query);
   if (r->consistent_entries <= options.k) return stop(DetectionStatus::kNoTemporalConsistency);
-  r->times.islands_ms = MillisecondsSince(start);
+  r->times.islands_ms = internal::MillisecondsSince(start);
   start = std::chrono::steady_clock::now();
   VerifyIsland(*island, bow, fv, features, factor, r);
-  r->times.verification_ms = MillisecondsSince(start);
+  r->times.verification_ms = internal::MillisecondsSince(start);
 }
 
 void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow, const FeatureVector& fv, const Features& features,
@@ -372,7 +369,7 @@ LoopDetector& LoopDetector::operator=(LoopDetector&&) noexcept = default;
 DetectionResult LoopDetector::Process(const cv::Mat& image, double timestamp_s) {
   const auto start = std::chrono::steady_clock::now();
   Features features = impl_->extractor.Extract(image);
-  return Process(std::move(features), timestamp_s, MillisecondsSince(start));
+  return Process(std::move(features), timestamp_s, internal::MillisecondsSince(start));
 }
 
 DetectionResult LoopDetector::Process(Features features, double timestamp_s, double features_ms) {
@@ -392,7 +389,7 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
   BowVector bow;
   FeatureVector fv;
   d.CachedTransform(features, &bow, &fv);
-  r.times.transform_ms = MillisecondsSince(start);
+  r.times.transform_ms = internal::MillisecondsSince(start);
   d.Detect(bow, fv, features, &r);
   if (d.options.confirm_window > 0 && r.status == DetectionStatus::kLoop) r.status = DetectionStatus::kPendingConfirmation;
   // The previous frame's pending loop is confirmed by this frame's verified match near it.
@@ -408,7 +405,7 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
   d.timestamps.push_back(timestamp_s);
   d.frame_features.push_back(std::move(features));
   d.last_bow = std::move(bow);
-  r.times.total_ms = features_ms + MillisecondsSince(start);
+  r.times.total_ms = features_ms + internal::MillisecondsSince(start);
   {
     std::unique_lock<std::shared_mutex> lock(d.results_mutex);
     if (previous_status) {

@@ -1,23 +1,10 @@
 // libFuzzer target: the ORB-SLAM ORBvoc.txt importer. A vocabulary that loads must transform
 // descriptors without fault.
 #include <cstdint>
-#include <string>
-#include <vector>
 
-#include "loopdetect/vocabulary.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
-#include "test/fuzz/fuzz_util.h"
+#include "test/fuzz/fuzz_text_vocabulary.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  using namespace loopdetect;
-  const std::string path = fuzz::WriteInput(data, size, "ORBvoc.txt");
-  fuzz::ExpectOnlyTypedErrors([&] {
-    const Vocabulary v = internal::ReadOrbVocText(path);
-    std::vector<Descriptor256> descriptors(2);
-    descriptors[1].words = {~0ull, 0ull, ~0ull, 0x5555555555555555ull};
-    BowVector bow;
-    FeatureVector fv;
-    v.Transform(descriptors, 1, &bow, &fv);
-  });
-  return 0;
+  return loopdetect::fuzz::FuzzTextVocabulary(data, size, "ORBvoc.txt", loopdetect::internal::ReadOrbVocText);
 }
