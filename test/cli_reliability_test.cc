@@ -9,6 +9,7 @@
 #include <chrono>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -222,73 +223,162 @@ TEST(CliDeterminism, LoopsCsvIsByteIdenticalAcrossRunsPipeliningAndThreadCounts)
 
 // --- images --------------------------------------------------------------------------------
 
-TEST(CliBadImages, AMissingEmptyCorruptOrTruncatedImageFailsTheRunNamingIt) {
-  struct Case {
-    std::string name;
-    std::function<void(const std::string&)> damage;  // given the image path
-    std::string message;
-  };
-  const std::vector<Case> cases = {
-      {"missing", [](const std::string& p) { fs::remove(p); }, ": missing image (dataset frame 7)"},
-      {"empty", [](const std::string& p) { test::WriteText(p, ""); }, ": empty image file (dataset frame 7)"},
-      {"corrupt", [](const std::string& p) { test::WriteText(p, "GIF89a but not really an image"); },
-       ": not a decodable image (unknown or corrupt header) (dataset frame 7)"},
-      {"truncated", [](const std::string& p) { const std::string png = Slurp(p); test::WriteText(p, png.substr(0, png.size() / 3)); },
-       ": cannot decode image (frame 7)"},
-  };
-  for (const Case& c : cases) {
-    test::TempDir dir;
-    const std::string root = MakeKitti(dir, 16);
-    c.damage(ImagePath(root, 7));
-    const Outcome o = RunCli("run --config " + SmallConfig(dir, root) + " --out " + dir.file("out"));
-    EXPECT_EQ(o.exit_code, 1) << c.name << ": " << o.output;
-    EXPECT_TRUE(Has(o, "error: " + ImagePath(root, 7) + c.message)) << c.name << ": " << o.output;
-    // Skipped instead when asked to (a truncated file has a valid header: found only when decoded).
-    if (c.name != "truncated") {
-      const Outcome skipped =
-          RunCli("run --config " + SmallConfig(dir, root, "") + " --set dataset.skip_unreadable_frames=true --out " + dir.file("skip"));
-      EXPECT_EQ(skipped.exit_code, 0) << c.name << ": " << skipped.output;
-      EXPECT_TRUE(Has(skipped, "warning: " + ImagePath(root, 7))) << skipped.output;
-      EXPECT_EQ(CountLines(Slurp(dir.file("skip/loops.csv"))), 16u);  // header + 15 frames
-    }
+// Every file under `folder`, by relative path, with its content.
+std::map<std::string, std::string> Snapshot(const std::string& folder) {
+  std::map<std::string, std::string> files;
+  if (!fs::exists(folder)) return files;
+  for (const auto& entry : fs::recursive_directory_iterator(folder))
+    if (entry.is_regular_file()) files[fs::relative(entry.path(), folder).string()] = Slurp(entry.path().string());
+  return files;
+}
+
+// A finished run of `config` into OUT (another alpha than the default: a config.yaml written by
+// a later run would differ). Returns what it left there.
+std::map<std::string, std::string> EarlierRun(const std::string& config, const std::string& out) {
+  const Outcome o = RunCli("run --config " + config + " --set detector.alpha=0.35 --out " + out);
+  EXPECT_EQ(o.exit_code, 0) << o.output;
+  const auto files = Snapshot(out);
+  for (const char* name : {"loops.csv", "config.yaml", "vocabulary.ldv", "report.md"}) EXPECT_EQ(files.count(name), 1u) << name;
+  return files;
+}
+
+// Image 7 of a 16-frame KITTI copy damaged after a finished run into OUT: the next run fails with
+// exit 1 and "error: <image>: <problem> (dataset frame 7)" before any work, OUT as it was. With
+// skip_unreadable_frames the frame is skipped with the same message as a warning.
+void ExpectBadImageIsRefusedAndSkippable(const std::function<void(const std::string&)>& damage, const std::string& problem) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 16);
+  const std::string config = SmallConfig(dir, root);
+  const std::string out = dir.file("out");
+  const auto before = EarlierRun(config, out);
+  damage(ImagePath(root, 7));
+  const std::string message = ImagePath(root, 7) + ": " + problem + " (dataset frame 7)";
+  const Outcome o = RunCli("run --config " + config + " --out " + out);
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + message + "\n")) << o.output;
+  EXPECT_FALSE(Has(o, "dataset: ")) << "found only after opening the dataset: " << o.output;
+  EXPECT_TRUE(Snapshot(out) == before) << "the failed run changed " << out;
+  const Outcome skipped = RunCli("run --config " + config + " --set dataset.skip_unreadable_frames=true --out " + dir.file("skip"));
+  EXPECT_EQ(skipped.exit_code, 0) << skipped.output;
+  EXPECT_TRUE(Has(skipped, "warning: " + message + "; frame skipped\n")) << skipped.output;
+  const std::string loops = Slurp(dir.file("skip/loops.csv"));
+  EXPECT_EQ(CountLines(loops), 16u);  // header + 15 frames
+  EXPECT_EQ(loops.find("\n7,"), std::string::npos);  // rows name dataset frames: 7 is absent
+  EXPECT_NE(loops.find("\n8,"), std::string::npos);
+}
+
+TEST(CliBadImages, AMissingImageIsRefusedBeforeAnyWorkNamingIt) {
+  ExpectBadImageIsRefusedAndSkippable([](const std::string& p) { fs::remove(p); }, "missing image");
+}
+
+TEST(CliBadImages, AnEmptyImageIsRefusedBeforeAnyWorkNamingIt) {
+  ExpectBadImageIsRefusedAndSkippable([](const std::string& p) { test::WriteText(p, ""); }, "empty image file");
+}
+
+TEST(CliBadImages, ACorruptImageIsRefusedBeforeAnyWorkNamingIt) {
+  ExpectBadImageIsRefusedAndSkippable([](const std::string& p) { test::WriteText(p, "GIF89a but not really an image"); },
+                                      "not a decodable image (unknown or corrupt header)");
+}
+
+TEST(CliBadImages, ATruncatedPngIsRefusedBeforeAnyWorkNamingIt) {
+  ExpectBadImageIsRefusedAndSkippable(
+      [](const std::string& p) { const std::string png = Slurp(p); test::WriteText(p, png.substr(0, png.size() / 3)); },
+      "truncated PNG (no IEND chunk at its end)");
+}
+
+// OpenCV decodes a truncated JPEG without an error, the missing rows grey: a silently wrong frame
+// unless the file is checked for its end-of-image marker.
+TEST(CliBadImages, ATruncatedJpegIsRefusedBeforeAnyWorkNamingIt) {
+  test::TempDir dir;
+  const std::string root = dir.file("jpeg");
+  fs::create_directories(root);
+  for (int k = 0; k < 12; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "/%06d.jpg", k);
+    cv::imwrite(root + name, cv::imread(kDemo + "/sequences/00/image_0/" + std::string(name).substr(1, 6) + ".png", cv::IMREAD_GRAYSCALE));
+  }
+  const std::string config = dir.file("folder.yaml");
+  test::WriteText(config, "dataset:\n  type: folder\n  root: " + root + "\nvocabulary:\n  k: 4\n  levels: 2\n  train_step: 1\n");
+  const std::string jpeg = Slurp(root + "/000005.jpg");
+  test::WriteText(root + "/000005.jpg", jpeg.substr(0, jpeg.size() / 2));
+  const Outcome o = RunCli("run --config " + config + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + root + "/000005.jpg: truncated JPEG (no end-of-image marker at its end) (dataset frame 5)\n")) << o.output;
+  EXPECT_FALSE(Has(o, "Premature end of JPEG file")) << o.output;  // OpenCV never saw it
+  EXPECT_TRUE(Snapshot(dir.file("out")).empty());
+}
+
+// 16-bit and colour images of the same scenes give the loops.csv of the 8-bit grey ones (the
+// 16-bit values are 257 times the 8-bit ones; colour is the grey in every channel).
+void ExpectSameLoopsAsGrey(const std::function<void(int, cv::Mat*)>& convert) {
+  test::TempDir grey_dir, dir;
+  const Outcome grey = RunCli("run --config " + SmallConfig(grey_dir, MakeKitti(grey_dir, 16)) + " --out " + grey_dir.file("out"));
+  ASSERT_EQ(grey.exit_code, 0) << grey.output;
+  const Outcome o = RunCli("run --config " + SmallConfig(dir, MakeKitti(dir, 16, convert)) + " --out " + dir.file("out"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const std::string loops = Slurp(dir.file("out/loops.csv"));
+  EXPECT_EQ(CountLines(loops), 17u);
+  EXPECT_EQ(loops, Slurp(grey_dir.file("out/loops.csv")));
+  EXPECT_EQ(Slurp(dir.file("out/vocabulary.ldv")), Slurp(grey_dir.file("out/vocabulary.ldv")));
+}
+
+TEST(CliBadImages, SixteenBitImagesGiveTheLoopsOfTheEightBitOnes) {
+  ExpectSameLoopsAsGrey([](int, cv::Mat* m) {
+    m->convertTo(*m, CV_16U, 257.0);
+    ASSERT_EQ(m->type(), CV_16UC1);
+  });
+}
+
+TEST(CliBadImages, ColourImagesGiveTheLoopsOfTheGreyOnes) {
+  ExpectSameLoopsAsGrey([](int k, cv::Mat* m) {
+    cv::cvtColor(*m, *m, k % 2 ? cv::COLOR_GRAY2BGR : cv::COLOR_GRAY2BGRA);
+  });
+}
+
+std::vector<std::vector<std::string>> CsvRows(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    rows.emplace_back();
+    std::istringstream split(line);
+    for (std::string f; std::getline(split, f, ',');) rows.back().push_back(f);
+  }
+  return rows;
+}
+
+// Sizes change along the sequence: every frame is processed at its own size (keypoints in its
+// own pixels); verification compares keypoints, never sizes.
+TEST(CliBadImages, ImagesChangingSizeAlongTheSequenceAreEachProcessed) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 16, [](int k, cv::Mat* m) {
+    if (k % 3 == 1) cv::resize(*m, *m, cv::Size(), 0.75, 0.75);
+    else if (k % 3 == 2) cv::resize(*m, *m, cv::Size(), 1.5, 1.2);
+  });
+  const Outcome o = RunCli("run --config " + SmallConfig(dir, root) + " --out " + dir.file("out"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const auto rows = CsvRows(Slurp(dir.file("out/loops.csv")));
+  ASSERT_EQ(rows.size(), 17u);
+  ASSERT_EQ(rows[0][13], "features");
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    EXPECT_GT(std::stoi(rows[k][13]), 100) << k;
+    EXPECT_NE(rows[k][2], "no_features") << k;
   }
 }
 
-TEST(CliBadImages, SixteenBitColourMixedSizeAndBlankImagesAreProcessed) {
-  struct Case {
-    std::string name;
-    std::function<void(int, cv::Mat*)> image;
-  };
-  const std::vector<Case> cases = {
-      {"16-bit", [](int, cv::Mat* m) { m->convertTo(*m, CV_16U, 257.0); }},
-      {"colour", [](int, cv::Mat* m) { cv::cvtColor(*m, *m, cv::COLOR_GRAY2BGR); }},
-      // Sizes change along the sequence: every frame is processed at its own size (keypoints in
-      // its own pixels); verification compares keypoints, never sizes.
-      {"changing size", [](int k, cv::Mat* m) { if (k % 3 == 1) cv::resize(*m, *m, cv::Size(), 0.75, 0.75); else if (k % 3 == 2) cv::resize(*m, *m, cv::Size(), 1.5, 1.2); }},
-      // No corner at all: zero keypoints, processed as frames without features.
-      {"blank", [](int k, cv::Mat* m) { if (k % 4 == 2) m->setTo(cv::Scalar(128)); }},
-  };
-  for (const Case& c : cases) {
-    test::TempDir dir;
-    const std::string root = MakeKitti(dir, 24, c.image);
-    const Outcome o = RunCli("run --config " + SmallConfig(dir, root) + " --out " + dir.file("out"));
-    ASSERT_EQ(o.exit_code, 0) << c.name << ": " << o.output;
-    const std::string loops = Slurp(dir.file("out/loops.csv"));
-    EXPECT_EQ(CountLines(loops), 25u) << c.name;
-    // Column 14 (features) of frame 2: blank frames have none, the others have some.
-    std::istringstream rows(loops);
-    std::string row;
-    std::getline(rows, row);
-    for (int k = 0; k < 3; ++k) std::getline(rows, row);
-    std::vector<std::string> fields;
-    std::istringstream split(row);
-    for (std::string f; std::getline(split, f, ',');) fields.push_back(f);
-    ASSERT_GT(fields.size(), 13u);
-    if (c.name == "blank") {
-      EXPECT_EQ(fields[13], "0") << row;
-    } else {
-      EXPECT_GT(std::stoi(fields[13]), 100) << c.name << ": " << row;
-    }
+// A blank image has no corner: processed as a frame without features, status no_features.
+TEST(CliBadImages, BlankImagesAreFramesWithoutFeaturesWithStatusNoFeatures) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 16, [](int k, cv::Mat* m) { if (k % 4 == 2) m->setTo(cv::Scalar(128)); });
+  const Outcome o = RunCli("run --config " + SmallConfig(dir, root) + " --out " + dir.file("out"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const auto rows = CsvRows(Slurp(dir.file("out/loops.csv")));
+  ASSERT_EQ(rows.size(), 17u);
+  ASSERT_EQ(rows[0][2], "status");
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    const bool blank = (k - 1) % 4 == 2;
+    EXPECT_EQ(rows[k][2] == "no_features", blank) << k << ": " << rows[k][2];
+    EXPECT_EQ(rows[k][13] == "0", blank) << k << ": " << rows[k][13];
+    EXPECT_EQ(rows[k][3], "-1") << k;  // never a loop
   }
 }
 
@@ -298,61 +388,137 @@ TEST(CliBadImages, ASequenceWithoutAnyFeatureCannotTrainAVocabulary) {
   const Outcome o = RunCli("run --config " + SmallConfig(dir, root) + " --out " + dir.file("out"));
   EXPECT_EQ(o.exit_code, 1) << o.output;
   EXPECT_TRUE(Has(o, "error: cannot train a vocabulary on " + root + ": its frames have no features (blank images?)")) << o.output;
+  EXPECT_FALSE(fs::exists(dir.file("out/config.yaml")));
+}
+
+// `vocab train --images`: a bad image fails the training with exit 1 and the file's name; the
+// vocabulary that --out names stays as it was.
+TEST(CliVocabTrain, BadImagesNameTheFileAndLeaveTheExistingVocabulary) {
+  test::TempDir dir;
+  const std::string images = dir.file("images");
+  fs::create_directories(images);
+  for (int k = 0; k < 4; ++k)
+    fs::copy_file(kDemo + "/sequences/00/image_0/00000" + std::to_string(k) + ".png", images + "/" + std::to_string(k) + ".png");
+  const std::string out = dir.file("v.ldv");
+  const std::string train = "vocab train --images " + images + " --k 4 --levels 2 --threads 1 --out " + out;
+  ASSERT_EQ(RunCli(train).exit_code, 0);
+  const std::string vocabulary = Slurp(out);
+  const std::string png = Slurp(images + "/1.png");
+  const std::vector<std::pair<std::function<void()>, std::string>> cases = {
+      {[&] { test::WriteText(images + "/1.png", ""); }, "1.png: empty image file"},
+      {[&] { test::WriteText(images + "/1.png", "not an image"); }, "1.png: not a decodable image (unknown or corrupt header)"},
+      {[&] { test::WriteText(images + "/1.png", png.substr(0, png.size() / 2)); }, "1.png: truncated PNG (no IEND chunk at its end)"},
+      {[&] { cv::imwrite(images + "/1.tiff", cv::Mat(64, 64, CV_32FC1, cv::Scalar(0.5))); test::WriteText(images + "/1.png", png); },
+       "1.tiff: unsupported image type (OpenCV type 5): expected 8-bit or 16-bit grey, BGR or BGRA"},
+  };
+  for (const auto& [damage, message] : cases) {
+    damage();
+    const Outcome o = RunCli(train);
+    EXPECT_EQ(o.exit_code, 1) << message << "\n" << o.output;
+    EXPECT_TRUE(Has(o, "error: " + images + "/" + message + "\n")) << o.output;
+    EXPECT_EQ(Slurp(out), vocabulary) << message;
+  }
+  // Only blank images: nothing to train on (bad data, exit 1), named as such.
+  fs::remove(images + "/1.tiff");
+  for (int k = 0; k < 4; ++k) cv::imwrite(images + "/" + std::to_string(k) + ".png", cv::Mat(100, 120, CV_8UC1, cv::Scalar(90)));
+  const Outcome o = RunCli(train);
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: cannot train a vocabulary on " + images + ": its images have no features (blank images?)\n")) << o.output;
+  EXPECT_EQ(Slurp(out), vocabulary);
+}
+
+// A full disk while the vocabulary is saved (EFBIG through a file-size limit, as in
+// AFailedCheckpointSaveLeavesThePreviousCheckpointIntact): exit 1, the old file byte for byte.
+TEST(CliVocabTrain, AFailedSaveLeavesTheExistingVocabularyIntact) {
+  test::TempDir dir;
+  const std::string out = dir.file("v.ldv");
+  const std::string images = kDemo + "/sequences/00/image_0";
+  ASSERT_EQ(RunCli("vocab train --images " + images + " --step 100 --k 3 --levels 2 --out " + out).exit_code, 0);
+  const std::string small = Slurp(out);
+  ASSERT_LT(small.size(), 512u * 8);
+  const Outcome o = RunCli("vocab train --images " + images + " --step 40 --k 6 --levels 3 --out " + out, "trap '' XFSZ; ulimit -f 8;");
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + out + ": write failed: File too large\n")) << o.output;
+  EXPECT_EQ(Slurp(out), small);
+  for (const auto& entry : fs::directory_iterator(dir.path())) EXPECT_EQ(entry.path().filename().string(), "v.ldv");
 }
 
 // --- poses, times, configs, vocabularies -----------------------------------------------------
 
-TEST(CliBadData, ShortPosesNanPositionsAndNonMonotonicTimesNameFileAndLine) {
+// A 16-frame KITTI copy after a finished run into OUT, one of its files then replaced by `bad`:
+// the next run fails with exit 1 and "error: <file><what>" (ROOT in `what` = the copy's root),
+// OUT as it was.
+void ExpectBadFileIsRefused(const std::string& relative, const std::function<std::string(const std::string&)>& bad,
+                            std::string what) {
   test::TempDir dir;
   const std::string root = MakeKitti(dir, 16);
+  for (std::size_t at; (at = what.find("ROOT")) != std::string::npos;) what.replace(at, 4, root);
   const std::string config = SmallConfig(dir, root);
-  const std::string poses = root + "/poses/00.txt";
-  const std::string times = root + "/sequences/00/times.txt";
-  const std::string good_poses = Slurp(poses), good_times = Slurp(times);
-
-  test::WriteText(poses, Lines(kDemo + "/poses/00.txt", 10));
-  Outcome o = RunCli("run --config " + config + " --out " + dir.file("out"));
+  const std::string out = dir.file("out");
+  const auto before = EarlierRun(config, out);
+  const std::string path = root + "/" + relative;
+  test::WriteText(path, bad(Slurp(path)));
+  const Outcome o = RunCli("run --config " + config + " --out " + out);
   EXPECT_EQ(o.exit_code, 1) << o.output;
-  EXPECT_TRUE(Has(o, "error: " + poses + ": 10 poses for 16 frames")) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + path + what + "\n")) << o.output;
+  EXPECT_TRUE(Snapshot(out) == before) << "the failed run changed " << out;
+}
 
-  // Line 4's x translation (4th number) NaN.
-  std::istringstream in(good_poses);
-  std::string nan, line;
-  for (int k = 1; std::getline(in, line); ++k) {
-    if (k == 4) {
-      std::istringstream fields(line);
+// Line `line` (1-based) of `text` with its whitespace-separated field `field` (0-based) replaced.
+std::string ReplaceField(const std::string& text, int line, int field, const std::string& value) {
+  std::istringstream in(text);
+  std::string out, l;
+  for (int k = 1; std::getline(in, l); ++k) {
+    if (k == line) {
+      std::istringstream fields(l);
       std::string f, rebuilt;
-      for (int i = 0; fields >> f; ++i) rebuilt += (i ? " " : "") + (i == 3 ? std::string("nan") : f);
-      line = rebuilt;
+      for (int i = 0; fields >> f; ++i) rebuilt += (i ? " " : "") + (i == field ? value : f);
+      l = rebuilt;
     }
-    nan += line + "\n";
+    out += l + "\n";
   }
-  test::WriteText(poses, nan);
-  o = RunCli("run --config " + config + " --out " + dir.file("out"));
-  EXPECT_EQ(o.exit_code, 1) << o.output;
-  EXPECT_TRUE(Has(o, "error: " + poses + ":4: pose entry is nan")) << o.output;
-  test::WriteText(poses, good_poses);
+  return out;
+}
 
-  std::string decreasing = good_times;
-  decreasing.replace(decreasing.find("1.140497e+00"), 12, "9.140497e+00");
-  test::WriteText(times, decreasing);
-  o = RunCli("run --config " + config + " --out " + dir.file("out"));
-  EXPECT_EQ(o.exit_code, 1) << o.output;
-  EXPECT_TRUE(Has(o, "error: " + times + ":3: time")) << o.output;
-  EXPECT_TRUE(Has(o, "times must increase")) << o.output;
+TEST(CliBadData, APoseFileShorterThanTheSequenceSaysBothCounts) {
+  ExpectBadFileIsRefused("poses/00.txt", [](const std::string&) { return Lines(kDemo + "/poses/00.txt", 10); },
+                         ": 10 poses for 16 frames (listed by ROOT/sequences/00/times.txt); poses pair with frames by order, so every frame needs one");
+}
+
+TEST(CliBadData, ANanPositionNamesFileLineAndColumn) {
+  ExpectBadFileIsRefused("poses/00.txt", [](const std::string& poses) { return ReplaceField(poses, 4, 3, "nan"); },
+                         ":4: pose entry is nan (column 4); a finite number is required");
+}
+
+TEST(CliBadData, NonMonotonicTimesNameTheLines) {
+  ExpectBadFileIsRefused("sequences/00/times.txt", [](const std::string& times) { return ReplaceField(times, 3, 0, "9.140497e+00"); },
+                         ":4: time 3.421285 s is not after 9.140497 s on line 3; times must increase");
 }
 
 TEST(CliBadData, EveryConfigProblemIsListedAtOnce) {
   test::TempDir dir;
-  test::WriteText(dir.file("bad.yaml"),
-                  "detector:\n  alpha: high\n  no_such_key: 1\n  k: -2\nverification:\n  ratio: 7\nfeatures:\n  num_features: [1, 2]\n");
-  const Outcome o = RunCli("run --config " + dir.file("bad.yaml") + " --out " + dir.file("out"));
+  const std::string out = dir.file("out");
+  const auto before = EarlierRun(SmallConfig(dir, MakeKitti(dir, 8)), out);
+  const std::string bad = dir.file("bad.yaml");
+  test::WriteText(bad, "detector:\n  alpha: high\n  no_such_key: 1\n  k: -2\nverification:\n  ratio: 7\nfeatures:\n  num_features: [1, 2]\n");
+  Outcome o = RunCli("run --config " + bad + " --out " + out);
   EXPECT_EQ(o.exit_code, 1) << o.output;
-  for (const char* part : {"configuration errors", "line 2: detector.alpha: expected a finite number, got 'high'",
-                           "line 3: detector.no_such_key: unknown key", "line 8: features.num_features: expected a single value, not a list",
-                           "detector: k must be >= 0", "verification:", "ratio"})
-    EXPECT_TRUE(Has(o, part)) << part << "\n" << o.output;
-  EXPECT_FALSE(fs::exists(dir.file("out/loops.csv")));
+  EXPECT_TRUE(Has(o, "error: " + bad + ": 6 configuration errors\n"
+                     "  line 8: features.num_features: expected a single value, not a list\n"
+                     "  line 2: detector.alpha: expected a finite number, got 'high'\n"
+                     "  line 3: detector.no_such_key: unknown key\n"
+                     "  dataset: root is empty\n"
+                     "  detector: k must be >= 0 (got -2)\n"
+                     "  verification: ratio must be in (0, 1] (got 7.000000)\n")) << o.output;
+  // Overrides on the command line are checked the same way and named as such.
+  o = RunCli("run --config " + SmallConfig(dir, dir.file("kitti")) + " --set detector.alpha=high --set detector.bogus=1"
+             " --set verification.min_inliers=-3 --out " + out);
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "small.yaml: 3 configuration errors\n"
+                     "  --set detector.alpha: expected a finite number, got 'high'\n"
+                     "  --set detector.bogus: unknown key\n"
+                     "  verification: min_inliers must be >= 8 (got -3)\n")) << o.output;
+  EXPECT_TRUE(Snapshot(out) == before) << "a refused config changed " << out;
 }
 
 TEST(CliBadData, AVocabularyOfAnotherDescriptorTypeOrSizeIsAFormatError) {
@@ -364,14 +530,15 @@ TEST(CliBadData, AVocabularyOfAnotherDescriptorTypeOrSizeIsAFormatError) {
   Outcome o = RunCli("run --config " + config + " --vocab " + dir.file("float.txt") + " --out " + dir.file("out"));
   EXPECT_EQ(o.exit_code, 1) << o.output;
   EXPECT_TRUE(Has(o, "error: " + dir.file("float.txt") + ":2: ORBvoc text: descriptor byte 0 '0.5' is not a non-negative integer in 0..255 "
-                  "(the file must hold 256-bit binary descriptors such as ORB: 32 byte values per node)")) << o.output;
+                  "(the file must hold 256-bit binary descriptors such as ORB: 32 byte values per node)\n")) << o.output;
   std::string bytes64;
   for (int i = 0; i < 64; ++i) bytes64 += "7 ";
   test::WriteText(dir.file("d64.yml"), "%YAML:1.0\n---\nvocabulary:\n   k: 2\n   L: 1\n   scoringType: 0\n   weightingType: 0\n   nodes:\n"
                   "      - { nodeId:1, parentId:0, weight:1., descriptor:\"" + bytes64 + "\" }\n   words:\n      - { wordId:0, nodeId:1 }\n");
   o = RunCli("run --config " + config + " --vocab " + dir.file("d64.yml") + " --out " + dir.file("out"));
   EXPECT_EQ(o.exit_code, 1) << o.output;
-  EXPECT_TRUE(Has(o, "error: " + dir.file("d64.yml") + ": DBoW2 vocabulary: vocabulary.nodes[0]: descriptor has more than 32 byte values")) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + dir.file("d64.yml") + ": DBoW2 vocabulary: vocabulary.nodes[0]: descriptor has more than 32 "
+                     "byte values (only 256-bit binary descriptors such as ORB are supported)\n")) << o.output;
   // Our own format, with another descriptor type in its header (byte 12: type 2, byte 16: 61 bytes).
   ASSERT_EQ(RunCli("vocab train --images " + root + "/sequences/00/image_0 --k 4 --levels 2 --out " + dir.file("v.ldv")).exit_code, 0);
   std::string ldv = Slurp(dir.file("v.ldv"));
@@ -380,8 +547,9 @@ TEST(CliBadData, AVocabularyOfAnotherDescriptorTypeOrSizeIsAFormatError) {
   test::WriteText(dir.file("v.ldv"), ldv);
   o = RunCli("run --config " + config + " --vocab " + dir.file("v.ldv") + " --out " + dir.file("out"));
   EXPECT_EQ(o.exit_code, 1) << o.output;
-  EXPECT_TRUE(Has(o, "error: " + dir.file("v.ldv") + ": vocabulary of descriptor type 2 with 61-byte descriptors; expected 256-bit binary (32 bytes)"))
+  EXPECT_TRUE(Has(o, "error: " + dir.file("v.ldv") + ": vocabulary of descriptor type 2 with 61-byte descriptors; expected 256-bit binary (32 bytes)\n"))
       << o.output;
+  EXPECT_TRUE(Snapshot(dir.file("out")).empty()) << "a refused vocabulary left files";
 }
 
 // --- output folder -------------------------------------------------------------------------

@@ -41,9 +41,9 @@ TEST(Config, EveryUnknownKeyWrongTypeAndOutOfRangeValueIsListedAtOnce) {
     EXPECT_NE(what.find("line 2: detector.alpha: expected a finite number"), std::string::npos) << what;
     EXPECT_NE(what.find("line 4: detector.bogus: unknown key"), std::string::npos) << what;
     EXPECT_NE(what.find("--set nope.key: unknown key"), std::string::npos) << what;
-    EXPECT_NE(what.find("k must be >= 0"), std::string::npos) << what;
-    EXPECT_NE(what.find("num_features"), std::string::npos) << what;
-    EXPECT_NE(what.find("ratio"), std::string::npos) << what;
+    EXPECT_NE(what.find("\n  detector: k must be >= 0 (got -1)"), std::string::npos) << what;
+    EXPECT_NE(what.find("\n  features: num_features must be >= 1 (got 0)"), std::string::npos) << what;
+    EXPECT_NE(what.find("\n  verification: ratio must be in (0, 1] (got 2.000000)"), std::string::npos) << what;
     EXPECT_GE(e.problems().size(), 6u);
   }
 }

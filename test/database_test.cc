@@ -110,7 +110,8 @@ TEST_F(DatabaseFileTest, LoadRefusesADatabaseMadeWithAnotherVocabulary) {
     Database::Load(dir_.file("db.lddb"), other);
     FAIL() << "expected FormatError";
   } catch (const FormatError& e) {
-    EXPECT_NE(std::string(e.what()).find("another vocabulary"), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind(dir_.file("db.lddb") + ": database built with another vocabulary (checksum ", 0), 0u)
+        << e.what();
   }
 }
 

@@ -164,6 +164,25 @@ TEST(FolderDataset, UnreadableImagesSkippedWithWarnings) {
   EXPECT_TRUE(HasWarning(d.warnings(), {"img_3.png: not a decodable image", "skipped"}));
 }
 
+// OpenCV decodes a truncated JPEG without an error (the missing rows grey) and only logs a
+// warning: Open finds it by its missing end-of-image marker.
+TEST(FolderDataset, TruncatedJpegIsFoundWhenOpened) {
+  TempDir tmp;
+  cv::Mat image(120, 160, CV_8UC1);
+  cv::randu(image, 0, 255);
+  ASSERT_TRUE(cv::imwrite(tmp / "a.jpg", image));
+  ASSERT_TRUE(cv::imwrite(tmp / "b.jpg", image));
+  const std::string jpeg = test::ReadText(tmp / "b.jpg");
+  ASSERT_EQ(jpeg.substr(jpeg.size() - 2), "\xFF\xD9");
+  WriteText(tmp / "b.jpg", jpeg.substr(0, jpeg.size() / 2));
+  ASSERT_FALSE(cv::imread(tmp / "b.jpg").empty());  // what the check is for
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { Dataset::Open(FolderOptions(tmp.path())); },
+                                  {tmp / "b.jpg: truncated JPEG (no end-of-image marker at its end) (dataset frame 1)"}));
+  // Bytes after the marker (some writers pad files) are no truncation.
+  WriteText(tmp / "b.jpg", jpeg + std::string(100, '\0'));
+  EXPECT_EQ(Dataset::Open(FolderOptions(tmp.path())).LoadImage(1).cols, 160);
+}
+
 TEST(FolderDataset, ColourImagesAsStoredOrGrey) {
   TempDir tmp;
   cv::Mat colour(24, 32, CV_8UC3, cv::Scalar(255, 0, 0));  // blue

@@ -111,11 +111,50 @@ TEST(KittiDataset, ImageRemovedAfterOpenFailsInLoadImage) {
   TempDir tmp;
   const std::string root = tmp.CopyFixture("kitti");
   const Dataset d = Dataset::Open(KittiOptions(root));
-  std::filesystem::remove(root + "/sequences/05/image_0/000004.png");
-  EXPECT_TRUE(ThrowsWith<IoError>([&] { d.LoadImage(4); }, {"000004.png: missing image (frame 4)"}));
-  WriteText(root + "/sequences/05/image_0/000003.png", "\x89PNG truncated");
-  EXPECT_TRUE(ThrowsWith<IoError>([&] { d.LoadImage(3); }, {"000003.png: cannot decode image (frame 3)"}));
+  const std::string images = root + "/sequences/05/image_0/";
+  std::filesystem::remove(images + "000004.png");
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { d.LoadImage(4); }, {images + "000004.png: missing image (dataset frame 4)"}));
+  WriteText(images + "000003.png", "\x89PNG truncated");
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { d.LoadImage(3); },
+                                  {images + "000003.png: not a decodable image (unknown or corrupt header) (dataset frame 3)"}));
+  const std::string png = test::ReadText(images + "000002.png");
+  WriteText(images + "000002.png", png.substr(0, png.size() / 2));
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { d.LoadImage(2); },
+                                  {images + "000002.png: truncated PNG (no IEND chunk at its end) (dataset frame 2)"}));
+  // Signature and end chunk intact, nothing decodable between them.
+  WriteText(images + "000001.png", png.substr(0, 8) + std::string(200, 'x') + png.substr(png.size() - 12));
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { d.LoadImage(1); }, {images + "000001.png: cannot decode image (dataset frame 1)"}));
   EXPECT_TRUE(ThrowsWith<InvalidArgumentError>([&] { d.LoadImage(5); }, {"frame 5 is out of range", "5 frames"}));
+}
+
+// A truncated image (its header intact) is found by Open, without decoding, like a corrupt one.
+TEST(KittiDataset, TruncatedImageIsAnErrorOrSkipped) {
+  TempDir tmp;
+  const std::string root = tmp.CopyFixture("kitti");
+  const std::string path = root + "/sequences/05/image_0/000003.png";
+  const std::string png = test::ReadText(path);
+  WriteText(path, png.substr(0, png.size() - 20));
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { Dataset::Open(KittiOptions(root)); },
+                                  {path + ": truncated PNG (no IEND chunk at its end) (dataset frame 3)"}));
+  DatasetOptions options = KittiOptions(root);
+  options.skip_unreadable_frames = true;
+  const Dataset d = Dataset::Open(options);
+  ASSERT_EQ(d.size(), 4u);
+  EXPECT_EQ(d.frame(3).index, 4);
+  EXPECT_TRUE(HasWarning(d.warnings(), {path + ": truncated PNG (no IEND chunk at its end) (dataset frame 3); frame skipped"}));
+}
+
+// Messages give the dataset's frame number, not the position in the selection.
+TEST(KittiDataset, LoadImageErrorsNameTheDatasetFrameNumber) {
+  TempDir tmp;
+  const std::string root = tmp.CopyFixture("kitti");
+  DatasetOptions options = KittiOptions(root);
+  options.start = 1;
+  options.stride = 2;
+  const Dataset d = Dataset::Open(options);  // frames 1 and 3
+  ASSERT_EQ(d.size(), 2u);
+  std::filesystem::remove(root + "/sequences/05/image_0/000003.png");
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { d.LoadImage(1); }, {"000003.png: missing image (dataset frame 3)"}));
 }
 
 TEST(KittiDataset, FewerPosesThanImagesSaysBothCounts) {

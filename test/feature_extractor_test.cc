@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "loopdetect/errors.h"
-#include "test/test_util.h"
+#include "test/fixture_util.h"
 
 namespace loopdetect {
 namespace {
@@ -62,17 +62,46 @@ TEST(FeatureExtractor, EmptyImageIsAnErrorAndBlankImageGivesNoFeatures) {
   EXPECT_THROW(extractor.Extract(cv::Mat(10, 10, CV_32FC1, cv::Scalar(0))), InvalidArgumentError);
 }
 
-TEST(FeatureExtractor, MissingOrCorruptFileNamesTheFile) {
+TEST(FeatureExtractor, MissingEmptyCorruptOrTruncatedFileNamesTheFileAndTheProblem) {
   test::TempDir dir;
-  const std::string corrupt = dir.file("corrupt.png");
-  { std::ofstream(corrupt) << "not a png"; }
-  for (const std::string& path : {dir.file("missing.png"), corrupt}) {
+  std::ofstream(dir.file("corrupt.png")) << "not a png";
+  std::ofstream(dir.file("empty.png"));
+  const std::string jpeg = test::ReadText(kPhoto);
+  std::ofstream(dir.file("truncated.jpg"), std::ios::binary) << jpeg.substr(0, jpeg.size() / 2);
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {dir.file("missing.png"), "missing image"},
+      {dir.file("empty.png"), "empty image file"},
+      {dir.file("corrupt.png"), "not a decodable image (unknown or corrupt header)"},
+      {dir.file("truncated.jpg"), "truncated JPEG (no end-of-image marker at its end)"},
+      {dir.path(), "not a regular file"},
+  };
+  for (const auto& [path, problem] : cases) {
     try {
       FeatureExtractor().ExtractFromFile(path);
-      FAIL() << "expected IoError for " << path;
+      ADD_FAILURE() << "expected IoError for " << path;
     } catch (const IoError& e) {
-      EXPECT_NE(std::string(e.what()).find(path), std::string::npos);
+      EXPECT_EQ(std::string(e.what()), path + ": " + problem);
     }
+  }
+}
+
+TEST(FeatureExtractor, SixteenBitColourWithAlphaIsReadAndAnUnsupportedPixelTypeIsTheFilesFault) {
+  test::TempDir dir;
+  const cv::Mat grey = cv::imread(kPhoto, cv::IMREAD_GRAYSCALE);
+  cv::Mat bgra, wide;
+  cv::cvtColor(grey, bgra, cv::COLOR_GRAY2BGRA);
+  bgra.convertTo(wide, CV_16U, 257.0);
+  ASSERT_TRUE(cv::imwrite(dir.file("wide.png"), wide));
+  const FeatureExtractor extractor;
+  EXPECT_EQ(extractor.ExtractFromFile(dir.file("wide.png")).size(), extractor.Extract(grey).size());
+  // 32-bit float pixels: a FormatError naming the file (exit 1 in the tool, not a usage error).
+  ASSERT_TRUE(cv::imwrite(dir.file("float.tiff"), cv::Mat(64, 64, CV_32FC1, cv::Scalar(0.5))));
+  try {
+    extractor.ExtractFromFile(dir.file("float.tiff"));
+    FAIL() << "expected FormatError";
+  } catch (const FormatError& e) {
+    EXPECT_EQ(std::string(e.what()), dir.file("float.tiff") + ": unsupported image type (OpenCV type 5): expected 8-bit or "
+                                                              "16-bit grey, BGR or BGRA");
   }
 }
 

@@ -238,7 +238,8 @@ TEST(LoopDetector, CheckpointOfAnotherVocabularyIsRefused) {
   vo.branching = 4;
   vo.levels = 3;
   auto other = std::make_shared<Vocabulary>(Vocabulary::Train({Demo().features[0].descriptors}, vo));
-  EXPECT_THROW(LoopDetector::Load(dir.file("state.ldck"), other, DemoOptions()), FormatError);
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(dir.file("state.ldck"), other, DemoOptions()); },
+                                            {dir.file("state.ldck") + ": database built with another vocabulary (checksum "}));
 }
 
 // A checkpoint is trusted input for the next detections and for the tool's outputs (which index
@@ -311,12 +312,26 @@ TEST(LoopDetector, DecreasingTimestampsAndInconsistentFeaturesAreRejected) {
   EXPECT_THROW(detector.result(5), std::out_of_range);
 }
 
+// A blank image has no keypoints: the frame is processed (it keeps its number in the sequence),
+// says no_features, and frames after it are detected as usual; a checkpoint keeps the status.
 TEST(LoopDetector, FramesWithoutFeaturesAreProcessedNotRejected) {
+  test::TempDir dir;
   LoopDetector detector(Demo().vocabulary, DemoOptions());
   for (int i = 0; i < 40; ++i) {
     const DetectionResult r = detector.Process(Features{}, 0.1 * i);
-    EXPECT_NE(r.status, DetectionStatus::kLoop);
+    EXPECT_EQ(r.status, DetectionStatus::kNoFeatures) << i;
+    EXPECT_EQ(r.num_features, 0);
+    EXPECT_EQ(r.match, -1);
   }
+  EXPECT_STREQ(ToString(DetectionStatus::kNoFeatures), "no_features");
+  const DetectionResult next = detector.Process(Demo().features[0], 5.0);
+  EXPECT_NE(next.status, DetectionStatus::kNoFeatures);
+  EXPECT_GT(next.num_features, 0);
+  detector.Save(dir.file("blank.ldck"));
+  const LoopDetector loaded = LoopDetector::Load(dir.file("blank.ldck"), Demo().vocabulary, DemoOptions());
+  ASSERT_EQ(loaded.num_frames(), 41u);
+  EXPECT_EQ(loaded.result(39).status, DetectionStatus::kNoFeatures);
+  EXPECT_EQ(loaded.result(40).status, next.status);
 }
 
 TEST(LoopDetector, DislocalInFramesExcludesRecentFrames) {

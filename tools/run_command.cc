@@ -115,9 +115,11 @@ void CheckCheckpointMatchesDataset(const std::string& path, const LoopDetector& 
   }
 }
 
-void SaveCheckpoint(const std::string& out, const LoopDetector& detector, const Dataset& dataset,
-                    const std::vector<DetectionResult>& results) {
-  detector.Save(out + "/checkpoint.ldck");  // first: loops.csv is rebuilt from it on --resume
+void SaveCheckpoint(const std::string& out, const std::string& config_yaml, const LoopDetector& detector,
+                    const Dataset& dataset, const std::vector<DetectionResult>& results) {
+  // The configuration first: --resume checks that it continues the same one.
+  internal::WriteFileAtomically(out + "/config.yaml", config_yaml);
+  detector.Save(out + "/checkpoint.ldck");  // then: loops.csv is rebuilt from it on --resume
   WritePerFrameOutputs(out, dataset, results);
 }
 
@@ -136,8 +138,8 @@ int RunDetector(const RunArgs& args) {
       throw IoError(checkpoint + ": no checkpoint to resume from (a run with --checkpoint-every N writes one)");
     CheckSameConfiguration(args.out + "/config.yaml", config_yaml);
   }
-  // Written first, so that --resume can check it continues the same configuration.
-  internal::WriteFileAtomically(args.out + "/config.yaml", config_yaml);
+  // OUT/config.yaml is written with the first checkpoint or the results: a run that fails before
+  // (bad input) leaves the files of an earlier run in OUT as they were.
   const auto wall_start = std::chrono::steady_clock::now();
 
   const Dataset dataset = Dataset::Open(config.dataset);
@@ -191,12 +193,13 @@ int RunDetector(const RunArgs& args) {
       RecordResult(*detector, detector->Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms), &results);
       bar.Update(i + 1);
       if (args.checkpoint_every > 0 && (i + 1) % static_cast<std::size_t>(args.checkpoint_every) == 0 && i + 1 < dataset.size())
-        SaveCheckpoint(args.out, *detector, dataset, results);
+        SaveCheckpoint(args.out, config_yaml, *detector, dataset, results);
     }
     bar.Finish();
     if (!args.cache.empty() && !cached && first == 0) SaveCachedFeatures(args.cache, feature_key, to_cache);
   }
-  if (args.checkpoint_every > 0) SaveCheckpoint(args.out, *detector, dataset, results);  // complete: --resume has nothing left
+  if (args.checkpoint_every > 0)  // complete: --resume has nothing left
+    SaveCheckpoint(args.out, config_yaml, *detector, dataset, results);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
 
   RunOutputs outputs = WriteRunOutputs(args.out, config, dataset, results);

@@ -69,6 +69,9 @@ int RunTrain(const TrainArgs& args) {
   const auto descriptors = ExtractAll(images, feature_options, internal::ResolveThreads(args.threads));
   std::size_t total = 0;
   for (const auto& d : descriptors) total += d.size();
+  if (total == 0)  // bad data, not bad arguments: exit 1, as `run` does
+    throw Error("cannot train a vocabulary on " + CLI::detail::join(args.image_folders, ", ") +
+                ": its images have no features (blank images?)");
   ProgressBar bar("k-means ", total * static_cast<std::size_t>(options.levels));
   const auto start = std::chrono::steady_clock::now();
   const Vocabulary vocabulary = Vocabulary::Train(descriptors, options, [&](std::size_t done, std::size_t) { bar.Update(done); });

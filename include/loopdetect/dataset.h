@@ -121,8 +121,8 @@ struct DatasetOptions {
   // images are triggered by distance, every 1.5 m, and carry no time; St. Lucia frames folder;
   // video without usable timestamps): frame k gets k * this. Seconds.
   double default_frame_interval_s = 0.1;
-  // Missing, empty or undecodable-header images: true = a warning and the frame is dropped;
-  // false = IoError naming the file.
+  // Missing, empty, undecodable-header or truncated (PNG, JPEG) images, all found by Open()
+  // without decoding: true = a warning and the frame is dropped; false = IoError naming the file.
   bool skip_unreadable_frames = false;
   // LoadImage() returns 8-bit grey (true) or the image as stored (false).
   bool grayscale = true;
@@ -161,8 +161,8 @@ class Dataset {
   const std::vector<std::string>& warnings() const { return warnings_; }
   const DatasetOptions& options() const { return options_; }
 
-  // Decodes frame i (grey unless options.grayscale is false). IoError naming the file when it is
-  // missing or cannot be decoded. Video: sequential calls read on without seeking; copies of a
+  // Decodes frame i (grey unless options.grayscale is false). IoError "<file>: <problem> (dataset
+  // frame N)" when it is missing, truncated or cannot be decoded (it may have changed since Open). Video: sequential calls read on without seeking; copies of a
   // Dataset share one open capture, guarded by a mutex. Thread-safe.
   cv::Mat LoadImage(std::size_t i) const;
 

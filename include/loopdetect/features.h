@@ -73,7 +73,9 @@ class FeatureExtractor {
   // thread.
   Features Extract(const cv::Mat& image) const;
 
-  // Reads the image file and extracts; IoError naming the file when it cannot be decoded.
+  // Reads the image file and extracts; IoError "<file>: <problem>" when it is missing, empty,
+  // truncated or cannot be decoded (see Dataset::LoadImage), FormatError naming the file for an
+  // unsupported pixel type.
   Features ExtractFromFile(const std::string& path) const;
 
   const FeatureExtractorOptions& options() const;

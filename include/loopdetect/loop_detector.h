@@ -38,6 +38,7 @@ enum class DetectionStatus {
   // (match is set); the next Process() turns it into kLoop or kUnconfirmed.
   kPendingConfirmation,
   kUnconfirmed,             // verified, but the next frame did not verify a match near it
+  kNoFeatures,              // the frame has no features (a blank or featureless image): not queried
 };
 const char* ToString(DetectionStatus status);  // "loop", "close_matches_only", ...
 

@@ -1,8 +1,6 @@
 #include "loopdetect/dataset.h"
 
 #include <cmath>
-#include <filesystem>
-#include <system_error>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -11,6 +9,7 @@
 #include "loopdetect/dataset/text_table.h"
 #include "loopdetect/dataset/video_source.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/features/image_file.h"
 
 namespace loopdetect {
 namespace {
@@ -23,23 +22,6 @@ bool AllDigits(const std::string& s) {
     if (c < '0' || c > '9') return false;
   }
   return true;
-}
-
-// Empty when `path` is a non-empty regular file, else what is wrong with it (a stat, no read).
-std::string ImageFileProblem(const std::string& path) {
-  std::error_code ec;
-  const std::filesystem::file_status status = std::filesystem::status(path, ec);
-  if (ec || !std::filesystem::exists(status)) return "missing image";
-  if (!std::filesystem::is_regular_file(status)) return "not a regular file";
-  if (std::filesystem::file_size(path, ec) == 0 || ec) return "empty image file";
-  return {};
-}
-
-// Also reads the file's signature: empty when some decoder recognises it.
-std::string ImageHeaderProblem(const std::string& path) {
-  std::string problem = ImageFileProblem(path);
-  if (problem.empty() && !cv::haveImageReader(path)) problem = "not a decodable image (unknown or corrupt header)";
-  return problem;
 }
 
 std::vector<Frame> SelectFrames(const std::vector<Frame>& all, const DatasetOptions& options) {
@@ -172,7 +154,7 @@ Dataset Dataset::Open(const DatasetOptions& options) {
   if (contents.video_path.empty()) {
     int skipped = 0;
     for (Frame& f : selected) {
-      const std::string problem = ImageHeaderProblem(f.image_path);
+      const std::string problem = internal::ImageFileProblem(f.image_path);
       if (problem.empty()) {
         dataset.frames_.push_back(std::move(f));
         continue;
@@ -215,13 +197,9 @@ bool Dataset::has_positions() const {
 cv::Mat Dataset::LoadImage(std::size_t i) const {
   const Frame& f = frame(i);
   if (video_) return video_->Read(f.index);
-  // Checked first so that OpenCV does not log about a file that is not there (a stat only;
-  // Open has checked the signature).
-  const std::string problem = ImageFileProblem(f.image_path);
-  if (!problem.empty()) throw IoError(f.image_path + ": " + problem + " (frame " + std::to_string(i) + ")");
-  cv::Mat image = cv::imread(f.image_path, options_.grayscale ? cv::IMREAD_GRAYSCALE : cv::IMREAD_UNCHANGED);
-  if (image.empty()) throw IoError(f.image_path + ": cannot decode image (frame " + std::to_string(i) + ")");
-  return image;
+  // Checked again (the file may have changed since Open), before OpenCV could log about it.
+  return internal::ReadImageFile(f.image_path, options_.grayscale ? cv::IMREAD_GRAYSCALE : cv::IMREAD_UNCHANGED,
+                                 " (dataset frame " + std::to_string(f.index) + ")");
 }
 
 }  // namespace loopdetect

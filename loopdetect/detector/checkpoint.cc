@@ -60,7 +60,7 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
 DetectionResult GetResult(internal::BinaryReader* in) {
   DetectionResult r;
   const auto status = in->Get<std::int32_t>();
-  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kUnconfirmed)) in->Fail("invalid detection status");
+  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kNoFeatures)) in->Fail("invalid detection status");
   r.status = static_cast<DetectionStatus>(status);
   r.query = in->Get<FrameId>();
   r.timestamp_s = in->Get<double>();
@@ -113,6 +113,7 @@ void CheckResult(const DetectionResult& r, FrameId f, const std::vector<double>&
       !earlier(r.island_last) || r.island_first > r.island_last || (verified && r.match != r.candidate))
     in->Fail(frame + ": frame numbers out of range");
   if (r.num_features != static_cast<int>(frame_features[f].size())) in->Fail(frame + ": feature count differs from the frame's");
+  if (r.status == DetectionStatus::kNoFeatures && r.num_features != 0) in->Fail(frame + ": no_features status for a frame with features");
   const GeometricVerificationResult& v = r.verification;
   const bool skipped = v.num_inliers == -1 && v.inliers.empty();  // verification.method none
   if ((v.num_inliers != static_cast<int>(v.inliers.size()) && !skipped) || (r.candidate < 0 && !v.inliers.empty()))

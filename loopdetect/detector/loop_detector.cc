@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <functional>
 #include <chrono>
+#include <sstream>
 #include <cstdio>
 #include <cmath>
 #include <cstdlib>
@@ -60,6 +61,7 @@ const char* ToString(DetectionStatus status) {
     case DetectionStatus::kFailedGeometry: return "failed_geometry";
     case DetectionStatus::kPendingConfirmation: return "pending_confirmation";
     case DetectionStatus::kUnconfirmed: return "unconfirmed";
+    case DetectionStatus::kNoFeatures: return "no_features";
   }
   return "unknown";
 }
@@ -76,34 +78,41 @@ const char* ToString(CandidateSelection selection) {
 
 void LoopDetectorOptions::Check() const {
   std::string errors;
-  auto require = [&](bool ok, const std::string& what) {
-    if (!ok) errors += " " + what + ";";
+  auto require = [&](bool ok, const std::string& what, auto value) {
+    if (ok) return;
+    std::ostringstream got;
+    got << value;
+    errors += " " + what + " (got " + got.str() + ");";
   };
-  require(direct_index_levels_up >= 0, "direct_index_levels_up must be >= 0");
-  require(max_db_results >= 1, "max_db_results must be >= 1");
-  require(min_nss_factor >= 0.0, "min_nss_factor must be >= 0");
-  require(alpha >= 0.0, "alpha must be >= 0");
-  require(dislocal_s >= 0.0, "dislocal_s must be >= 0");
-  require(islands.max_intragroup_gap >= 1, "max_intragroup_gap must be >= 1");
-  require(islands.min_matches_per_group >= 1, "min_matches_per_group must be >= 1");
-  require(k >= 0, "k must be >= 0");
-  require(max_distance_between_groups >= 0, "max_distance_between_groups must be >= 0");
-  require(max_distance_between_queries >= 1, "max_distance_between_queries must be >= 1");
-  require(verify_candidates >= 1, "verify_candidates must be >= 1");
-  require(max_inlier_flow_px >= 0.0, "max_inlier_flow_px must be >= 0");
-  require(pose_walk_steps >= 0, "pose_walk_steps must be >= 0");
-  require(pose_walk_cos > 0.0 && pose_walk_cos <= 1.0, "pose_walk_cos must be in (0, 1]");
+  require(direct_index_levels_up >= 0, "direct_index_levels_up must be >= 0", direct_index_levels_up);
+  require(max_db_results >= 1, "max_db_results must be >= 1", max_db_results);
+  require(min_nss_factor >= 0.0, "min_nss_factor must be >= 0", min_nss_factor);
+  require(alpha >= 0.0, "alpha must be >= 0", alpha);
+  require(dislocal_s >= 0.0, "dislocal_s must be >= 0", dislocal_s);
+  require(islands.max_intragroup_gap >= 1, "max_intragroup_gap must be >= 1", islands.max_intragroup_gap);
+  require(islands.min_matches_per_group >= 1, "min_matches_per_group must be >= 1", islands.min_matches_per_group);
+  require(k >= 0, "k must be >= 0", k);
+  require(max_distance_between_groups >= 0, "max_distance_between_groups must be >= 0", max_distance_between_groups);
+  require(max_distance_between_queries >= 1, "max_distance_between_queries must be >= 1", max_distance_between_queries);
+  require(verify_candidates >= 1, "verify_candidates must be >= 1", verify_candidates);
+  require(max_inlier_flow_px >= 0.0, "max_inlier_flow_px must be >= 0", max_inlier_flow_px);
+  require(pose_walk_steps >= 0, "pose_walk_steps must be >= 0", pose_walk_steps);
+  require(pose_walk_cos > 0.0 && pose_walk_cos <= 1.0, "pose_walk_cos must be in (0, 1]", pose_walk_cos);
   require(pose_walk_min_inlier_fraction >= 0.0 && pose_walk_min_inlier_fraction <= 1.0,
-          "pose_walk_min_inlier_fraction must be in [0, 1]");
-  require(pose_walk_max_flow_px >= 0.0, "pose_walk_max_flow_px must be >= 0");
-  require(confirm_window >= 0, "confirm_window must be >= 0");
-  require(max_neighbour_inlier_ratio >= 0.0, "max_neighbour_inlier_ratio must be >= 0");
+          "pose_walk_min_inlier_fraction must be in [0, 1]", pose_walk_min_inlier_fraction);
+  require(pose_walk_max_flow_px >= 0.0, "pose_walk_max_flow_px must be >= 0", pose_walk_max_flow_px);
+  require(confirm_window >= 0, "confirm_window must be >= 0", confirm_window);
+  require(max_neighbour_inlier_ratio >= 0.0, "max_neighbour_inlier_ratio must be >= 0", max_neighbour_inlier_ratio);
   if (!errors.empty()) throw InvalidArgumentError("invalid detector options:" + errors);
   verification.Check();
 }
 
 void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, const Features& features,
                                 DetectionResult* r) {
+  if (features.empty()) {  // nothing to query with (it would find nothing): said as such
+    r->status = DetectionStatus::kNoFeatures;
+    return;
+  }
   const FrameId query = r->query;
   const std::int64_t last = LastEligibleFrame(query, r->timestamp_s);
   if (last < 0) {

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "loopdetect/errors.h"
+#include "loopdetect/features/image_file.h"
 
 namespace loopdetect {
 
@@ -55,15 +56,16 @@ cv::Mat ToGrey8(const cv::Mat& image) {
     case CV_8UC3: cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY); break;
     case CV_8UC4: cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY); break;
     case CV_16UC1: image.convertTo(grey, CV_8U, 1.0 / 257.0); break;
-    case CV_16UC3: {
+    case CV_16UC3:
+    case CV_16UC4: {
       cv::Mat g16;
-      cv::cvtColor(image, g16, cv::COLOR_BGR2GRAY);
+      cv::cvtColor(image, g16, image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
       g16.convertTo(grey, CV_8U, 1.0 / 257.0);
       break;
     }
     default:
       throw InvalidArgumentError("unsupported image type (OpenCV type " + std::to_string(image.type()) +
-                                 "): expected 8-bit grey/BGR/BGRA or 16-bit grey/BGR");
+                                 "): expected 8-bit or 16-bit grey, BGR or BGRA");
   }
   return grey;
 }
@@ -96,17 +98,11 @@ Features FeatureExtractor::Extract(const cv::Mat& image) const {
 }
 
 Features FeatureExtractor::ExtractFromFile(const std::string& path) const {
-  cv::Mat image;
-  try {
-    image = cv::imread(path, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    throw IoError(path + ": cannot decode image: " + e.what());
-  }
-  if (image.empty()) throw IoError(path + ": missing or unreadable image");
+  const cv::Mat image = internal::ReadImageFile(path, cv::IMREAD_UNCHANGED);
   try {
     return Extract(image);
   } catch (const InvalidArgumentError& e) {
-    throw InvalidArgumentError(path + ": " + e.what());
+    throw FormatError(path + ": " + e.what());  // the file's fault, not the caller's
   }
 }
 
