@@ -19,10 +19,10 @@ vocabulary:
   train_step: 3
 detector:
   alpha: 0.3
-  k: 3
+  k: 0                       # DLoopDetector: 3; confirm_window below is the stronger consistency check
   dislocal_s: 2.0
   direct_index_levels_up: 2
-  # Improvements over DLoopDetector (verify_candidates: 1, pose_walk_steps: 0, confirm_window: 0,
+  # Improvements over DLoopDetector (k: 3, verify_candidates: 1, pose_walk_steps: 0, confirm_window: 0,
   # min_inliers: 12 reproduce it). Measured on the KITTI 05/06/07 renders, see the git log.
   verify_candidates: 50      # verify the island's 50 best frames, keep the most inliers
   pose_walk_steps: 30        # walk along the old path to where it passes the query (needs calib)
