@@ -552,6 +552,19 @@ TEST(CliBadData, AVocabularyOfAnotherDescriptorTypeOrSizeIsAFormatError) {
   EXPECT_TRUE(Snapshot(dir.file("out")).empty()) << "a refused vocabulary left files";
 }
 
+TEST(CliBadData, ADirectIndexLevelTheVocabularyDoesNotHaveNamesTheKeyAndTheFile) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 8);
+  ASSERT_EQ(RunCli("vocab train --images " + root + "/sequences/00/image_0 --k 4 --levels 2 --out " + dir.file("v.ldv")).exit_code, 0);
+  const Outcome o = RunCli("run --config " + SmallConfig(dir, root) + " --vocab " + dir.file("v.ldv") +
+                           " --set detector.direct_index_levels_up=2 --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + dir.file("v.ldv") + ": 1 configuration error\n"
+                     "  detector.direct_index_levels_up: 2 levels up does not fit this vocabulary of 2 levels (must be 0..1)\n"))
+      << o.output;
+  EXPECT_TRUE(Snapshot(dir.file("out")).empty()) << "a refused run left files";
+}
+
 // --- output folder -------------------------------------------------------------------------
 
 TEST(CliOutput, AnUnwritableOutputFolderFailsAtOnceWithTheReason) {

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "loopdetect/config.h"
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/parallel.h"
 #include "loopdetect/errors.h"
@@ -47,12 +48,26 @@ std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const
   return vocabulary;
 }
 
+// The database would refuse a direct-index level the vocabulary does not have, without naming the
+// key or the file: say both.
+void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name) {
+  const int levels_up = config.detector.direct_index_levels_up;
+  if (levels_up < vocabulary.levels()) return;
+  throw ConfigError(vocabulary_name, {"detector.direct_index_levels_up: " + std::to_string(levels_up) +
+                                          " levels up does not fit this vocabulary of " + std::to_string(vocabulary.levels()) +
+                                          " levels (must be 0.." + std::to_string(vocabulary.levels() - 1) + ")"});
+}
+
 }  // namespace
 
 std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& out_dir,
                                                 const std::string& cache_dir, const std::string& feature_key,
                                                 const std::vector<Features>* cached) {
-  if (!config.vocabulary.file.empty()) return std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
+  if (!config.vocabulary.file.empty()) {
+    auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
+    CheckDirectIndexLevel(config, *vocabulary, config.vocabulary.file);
+    return vocabulary;
+  }
   std::string cache_path;
   if (!cache_dir.empty()) {
     const std::string training = feature_key + GetConfigValue(config, "vocabulary.k") + GetConfigValue(config, "vocabulary.levels") +
