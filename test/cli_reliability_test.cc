@@ -267,6 +267,25 @@ void ExpectBadImageIsRefusedAndSkippable(const std::function<void(const std::str
   EXPECT_NE(loops.find("\n8,"), std::string::npos);
 }
 
+// A PNG whose compressed data is damaged passes the check when the dataset opens (header and end
+// are intact) and fails only when frame 7 is decoded, after the vocabulary was trained on the even
+// frames: OUT still holds the earlier run, its vocabulary.ldv included.
+TEST(CliBadImages, AnImageThatFailsDuringDetectionLeavesTheEarlierRunIntact) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 16);
+  const std::string config = SmallConfig(dir, root);
+  const std::string out = dir.file("out");
+  const auto before = EarlierRun(config, out);
+  std::string png = Slurp(ImagePath(root, 7));
+  for (std::size_t i = png.size() / 3; i < png.size() / 2; ++i) png[i] = static_cast<char>(png[i] ^ 0x5a);
+  test::WriteText(ImagePath(root, 7), png);
+  const Outcome o = RunCli("run --config " + config + " --set vocabulary.train_step=2 --out " + out);
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + ImagePath(root, 7) + ": ")) << o.output;
+  EXPECT_TRUE(Has(o, "vocabulary: ")) << "failed before training the vocabulary: " << o.output;
+  EXPECT_TRUE(Snapshot(out) == before) << "the failed run changed " << out;
+}
+
 TEST(CliBadImages, AMissingImageIsRefusedBeforeAnyWorkNamingIt) {
   ExpectBadImageIsRefusedAndSkippable([](const std::string& p) { fs::remove(p); }, "missing image");
 }

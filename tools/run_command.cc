@@ -148,13 +148,20 @@ int RunDetector(const RunArgs& args) {
   }
   std::shared_ptr<const Vocabulary> vocabulary;
   const std::string trained = args.out + "/vocabulary.ldv";
+  bool vocabulary_saved = true;
   if (args.resume && config.vocabulary.file.empty() && std::filesystem::exists(trained)) {
     // The interrupted run trained it (the checkpoint refuses any other vocabulary).
     std::cerr << "vocabulary: " << trained << ", trained by the interrupted run\n";
     vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(trained));
   } else {
-    vocabulary = RunVocabulary(config, dataset, args.out, args.cache, feature_key, cached ? &*cached : nullptr);
+    vocabulary = RunVocabulary(config, dataset, args.cache, feature_key, cached ? &*cached : nullptr);
+    vocabulary_saved = false;
   }
+  // With the first checkpoint (--resume needs it) or the results, not before.
+  auto save_vocabulary = [&] {
+    if (!vocabulary_saved) SaveTrainedVocabulary(config, *vocabulary, args.out);
+    vocabulary_saved = true;
+  };
 
   std::optional<LoopDetector> detector;
   if (args.resume) {
@@ -184,12 +191,15 @@ int RunDetector(const RunArgs& args) {
       }
       RecordResult(*detector, detector->Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms), &results);
       bar.Update(i + 1);
-      if (args.checkpoint_every > 0 && (i + 1) % static_cast<std::size_t>(args.checkpoint_every) == 0 && i + 1 < dataset.size())
+      if (args.checkpoint_every > 0 && (i + 1) % static_cast<std::size_t>(args.checkpoint_every) == 0 && i + 1 < dataset.size()) {
+        save_vocabulary();
         SaveCheckpoint(args.out, config_yaml, *detector, dataset, results);
+      }
     }
     bar.Finish();
     if (!args.cache.empty() && !cached && first == 0) SaveCachedFeatures(args.cache, feature_key, to_cache);
   }
+  save_vocabulary();
   if (args.checkpoint_every > 0)  // complete: --resume has nothing left
     SaveCheckpoint(args.out, config_yaml, *detector, dataset, results);
   const double wall_s = internal::SecondsSince(wall_start);

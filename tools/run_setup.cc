@@ -60,9 +60,8 @@ void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary
 
 }  // namespace
 
-std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& out_dir,
-                                                const std::string& cache_dir, const std::string& feature_key,
-                                                const std::vector<Features>* cached) {
+std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
+                                                const std::string& feature_key, const std::vector<Features>* cached) {
   if (!config.vocabulary.file.empty()) {
     auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
     CheckDirectIndexLevel(config, *vocabulary, config.vocabulary.file);
@@ -87,9 +86,14 @@ std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const D
     vocabulary = TrainOnSequence(config, dataset, cached);
     if (!cache_path.empty()) vocabulary->Save(cache_path);
   }
-  vocabulary->Save(out_dir + "/vocabulary.ldv");
-  std::cerr << "vocabulary: " << vocabulary->num_words() << " words, saved to " << out_dir << "/vocabulary.ldv\n";
+  std::cerr << "vocabulary: " << vocabulary->num_words() << " words\n";
   return vocabulary;
+}
+
+void SaveTrainedVocabulary(const RunConfig& config, const Vocabulary& vocabulary, const std::string& out_dir) {
+  if (!config.vocabulary.file.empty()) return;
+  vocabulary.Save(out_dir + "/vocabulary.ldv");
+  std::cerr << "vocabulary: saved to " << out_dir << "/vocabulary.ldv\n";
 }
 
 

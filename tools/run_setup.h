@@ -14,9 +14,13 @@ namespace loopdetect::cli {
 
 // The run's vocabulary: vocabulary.file when set, else one trained on every train_step-th frame
 // of the sequence (from `cached` features when given, else extracted), taken from `cache_dir`
-// when an identical training was cached there. A trained one is saved as OUT/vocabulary.ldv.
-std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& out_dir,
-                                                const std::string& cache_dir, const std::string& feature_key,
-                                                const std::vector<Features>* cached);
+// when an identical training was cached there.
+std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
+                                                const std::string& feature_key, const std::vector<Features>* cached);
+
+// Saves a vocabulary trained on the sequence (vocabulary.file empty) as OUT/vocabulary.ldv; does
+// nothing for a vocabulary file. Called with the first output of a run, so that a run that fails
+// earlier leaves the files of an earlier run in OUT as they were.
+void SaveTrainedVocabulary(const RunConfig& config, const Vocabulary& vocabulary, const std::string& out_dir);
 
 }  // namespace loopdetect::cli

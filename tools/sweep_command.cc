@@ -135,7 +135,7 @@ int RunSweep(const SweepArgs& args) {
     bar.Finish();
     if (!args.cache.empty()) SaveCachedFeatures(args.cache, feature_key, *features);
   }
-  const auto vocabulary = RunVocabulary(base, dataset, args.out, args.cache, feature_key, &*features);
+  const auto vocabulary = RunVocabulary(base, dataset, args.cache, feature_key, &*features);
 
   // Every setting's ground truth, before the detector runs: built once for the settings that
   // share its inputs (all of them unless a ground_truth.* key is swept) and kept for the scoring.
@@ -198,6 +198,7 @@ int RunSweep(const SweepArgs& args) {
     std::snprintf(row, sizeof(row), "%d,%d,%d,%.6f,%.6f,%.6f\n", m.tp, m.fp, m.fn, m.precision, m.recall, m.f1);
     csv << row;
   }
+  SaveTrainedVocabulary(base, *vocabulary, args.out);
   internal::WriteFileAtomically(args.out + "/pr.csv", csv.str());
   auto setting_of = [&](int index) { return index < 0 ? std::string("null") : Json(points[static_cast<std::size_t>(index)].setting); };
   std::ostringstream json;
