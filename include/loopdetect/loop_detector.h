@@ -107,7 +107,9 @@ struct LoopDetectorOptions {
   // the side the old camera is on, not a pose for a SLAM back end), 0..64; -1 = the same as
   // verification.pose_essential_ransacs. The frame the walk ends on is verified again with the
   // full verification options, so the reported pose is the same quality either way. Each start
-  // costs about one Ceres refinement (~0.5 ms): 0 makes a 30-step walk about 3x cheaper.
+  // costs a five-point RANSAC and one Ceres refinement, the walk's main cost: on the KITTI 05
+  // render, 1 (2 starts instead of 4) took the pipelined run from 1.23-1.30x to 1.04-1.05x the
+  // ORB extraction time with the same loops; 0 (one start) lost 2 of 381 true loops.
   int pose_walk_essential_ransacs = -1;
   // Improvement (0 = off, DLoopDetector has nothing like it). Geometric temporal consistency,
   // delayed by one frame: a verified loop of frame i is only reported once frame i+1 is verified
