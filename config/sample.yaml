@@ -16,8 +16,9 @@ detector:
   #   its neighbours (10 m further) keep far fewer inliers; halfway, one keeps nearly as many.
   # - loop runs are only a few frames long: k 3 (40 m of consistent queries) and the one-frame
   #   confirmation (confirm_window) cost too many of them; the pose walk has no frames to walk.
-  # Measured (TP/FP, recall): verify_candidates 50 alone 37/7 0.607; this file 32/0 0.525.
-  k: 1                              # DLoopDetector: 3
+  # Measured (TP/FP, recall): verify_candidates 50 alone 37/7 0.607; this file 34/0 0.557
+  # (k 1 / 2 / 3: 32/0, 30/0, 28/0).
+  k: 0                              # DLoopDetector: 3; verify every island
   verify_candidates: 50             # verify the island's 50 best frames (DLoopDetector: 1)
   max_neighbour_inlier_ratio: 0.6   # reject when match-1 or match+1 keeps > 60 % of the inliers
   max_inlier_flow_px: 40            # reject matches whose inliers moved > 40 px (views far apart)
