@@ -176,6 +176,28 @@ TEST(FolderDataset, TruncatedJpegIsFoundWhenOpened) {
   // Bytes after the marker (some writers pad files) are no truncation.
   WriteText(tmp / "b.jpg", jpeg + std::string(100, '\0'));
   EXPECT_EQ(Dataset::Open(FolderOptions(tmp.path())).LoadImage(1).cols, 160);
+  // More than a KiB after it (a motion photo's video): the file's segments reach the end marker.
+  std::string video(5000, '\x55');
+  video[100] = '\xFF';
+  WriteText(tmp / "b.jpg", jpeg + video);
+  EXPECT_EQ(Dataset::Open(FolderOptions(tmp.path())).LoadImage(1).cols, 160);
+  // Cut inside the scan data, with the same bytes appended: still truncated.
+  WriteText(tmp / "b.jpg", jpeg.substr(0, jpeg.size() / 2) + video);
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { Dataset::Open(FolderOptions(tmp.path())); },
+                                  {tmp / "b.jpg: truncated JPEG (no end-of-image marker at its end) (dataset frame 1)"}));
+}
+
+TEST(FolderDataset, APngWithDataAfterItsEndIsNoTruncation) {
+  TempDir tmp;
+  cv::Mat image(120, 160, CV_8UC1);
+  cv::randu(image, 0, 255);
+  ASSERT_TRUE(cv::imwrite(tmp / "a.png", image));
+  const std::string png = test::ReadText(tmp / "a.png");
+  WriteText(tmp / "a.png", png + std::string(3000, 'x'));
+  EXPECT_EQ(Dataset::Open(FolderOptions(tmp.path())).LoadImage(0).cols, 160);
+  WriteText(tmp / "a.png", png.substr(0, png.size() / 2) + std::string(3000, 'x'));
+  EXPECT_TRUE(ThrowsWith<IoError>([&] { Dataset::Open(FolderOptions(tmp.path())); },
+                                  {tmp / "a.png: truncated PNG (no IEND chunk at its end) (dataset frame 0)"}));
 }
 
 TEST(FolderDataset, ColourImagesAsStoredOrGrey) {

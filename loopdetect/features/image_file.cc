@@ -31,27 +31,76 @@ bool ReadAt(int fd, off_t offset, std::size_t size, std::string* out) {
   return done == size;
 }
 
-// PNG and JPEG files end with a marker: a file cut short lacks it. (Trailing bytes after the
-// marker, which some writers add, are allowed up to kTailBytes.)
+unsigned Byte(const std::string& b, std::size_t i) { return static_cast<unsigned char>(b[i]); }
+
+// Walks the chunks of a whole PNG file to IEND.
+bool PngReachesEnd(const std::string& b) {
+  std::size_t i = 8;
+  while (i + 8 <= b.size()) {
+    const std::size_t length = (std::size_t{Byte(b, i)} << 24) | (Byte(b, i + 1) << 16) | (Byte(b, i + 2) << 8) | Byte(b, i + 3);
+    if (b.compare(i + 4, 4, "IEND") == 0) return true;
+    if (length > b.size()) return false;
+    i += 12 + length;  // length, type, data, CRC
+  }
+  return false;
+}
+
+// Walks the marker segments of a whole JPEG file from SOI to EOI; after each start of scan the
+// entropy-coded data runs to the next marker (0xFF there is followed by 0x00 or a restart
+// marker). Segment payloads (an EXIF thumbnail with its own EOI) are skipped, not searched.
+bool JpegReachesEnd(const std::string& b) {
+  std::size_t i = 2;
+  while (i + 1 < b.size()) {
+    if (Byte(b, i) != 0xFF) return false;
+    const unsigned marker = Byte(b, i + 1);
+    if (marker == 0xD9) return true;
+    if (marker == 0xFF) {  // fill byte
+      ++i;
+      continue;
+    }
+    if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) {  // no length
+      i += 2;
+      continue;
+    }
+    if (i + 3 >= b.size()) return false;
+    const std::size_t length = (Byte(b, i + 2) << 8) | Byte(b, i + 3);
+    if (length < 2) return false;
+    i += 2 + length;
+    if (marker != 0xDA) continue;
+    while (i + 1 < b.size()) {
+      if (Byte(b, i) == 0xFF) {
+        const unsigned next = Byte(b, i + 1);
+        if (next != 0x00 && (next < 0xD0 || next > 0xD7)) break;
+        i += 2;
+      } else {
+        ++i;
+      }
+    }
+  }
+  return false;
+}
+
+// PNG and JPEG files end with a marker: a file cut short lacks it. The last KiB is searched
+// first; only when the marker is not there (a truncated file, or data appended after the image:
+// motion photos append a video) is the whole file's structure walked.
 std::string TruncationProblem(const std::string& path, std::size_t size) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return {};  // unreadable: left to the decoder, which names it
+  if (fd < 0) return std::string("cannot read the image: ") + std::strerror(errno);
   std::string head, tail;
   const std::size_t tail_size = std::min(size, kTailBytes);
-  const bool ok = ReadAt(fd, 0, std::min<std::size_t>(size, 8), &head) &&
-                  ReadAt(fd, static_cast<off_t>(size - tail_size), tail_size, &tail);
-  ::close(fd);
-  if (!ok) return {};
+  bool ok = ReadAt(fd, 0, std::min<std::size_t>(size, 8), &head) &&
+            ReadAt(fd, static_cast<off_t>(size - tail_size), tail_size, &tail);
   static const std::string_view kPng("\x89PNG\r\n\x1a\n", 8);
-  if (head == kPng) {
-    return tail.find("IEND") == std::string::npos ? "truncated PNG (no IEND chunk at its end)" : "";
-  }
-  if (head.size() >= 3 && static_cast<unsigned char>(head[0]) == 0xFF && static_cast<unsigned char>(head[1]) == 0xD8 &&
-      static_cast<unsigned char>(head[2]) == 0xFF) {
-    // In entropy-coded data every 0xFF is followed by 0x00 or a restart marker: FF D9 is the end.
-    return tail.find("\xFF\xD9") == std::string::npos ? "truncated JPEG (no end-of-image marker at its end)" : "";
-  }
-  return {};
+  const bool png = ok && head == kPng;
+  const bool jpeg = ok && head.size() >= 3 && Byte(head, 0) == 0xFF && Byte(head, 1) == 0xD8 && Byte(head, 2) == 0xFF;
+  bool ends = true;
+  if (png) ends = tail.find("IEND") != std::string::npos;
+  if (jpeg) ends = tail.find("\xFF\xD9") != std::string::npos;
+  std::string whole;
+  if (!ends && ReadAt(fd, 0, size, &whole)) ends = png ? PngReachesEnd(whole) : JpegReachesEnd(whole);
+  ::close(fd);
+  if (ends) return {};
+  return png ? "truncated PNG (no IEND chunk at its end)" : "truncated JPEG (no end-of-image marker at its end)";
 }
 
 }  // namespace
@@ -64,6 +113,11 @@ std::string ImageFileProblem(const std::string& path) {
   }
   if (!S_ISREG(st.st_mode)) return "not a regular file";
   if (st.st_size == 0) return "empty image file";
+  {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return std::string("cannot read the image: ") + std::strerror(errno);
+    ::close(fd);
+  }
   if (!cv::haveImageReader(path)) return "not a decodable image (unknown or corrupt header)";
   return TruncationProblem(path, static_cast<std::size_t>(st.st_size));
 }

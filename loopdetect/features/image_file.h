@@ -10,9 +10,10 @@
 namespace loopdetect::internal {
 
 // What is wrong with the image file at `path`, found without decoding it (a stat, its first
-// bytes and, for PNG and JPEG, its last KiB); empty when it looks decodable. One of "missing
-// image", "not a regular file", "empty image file", "not a decodable image (unknown or corrupt
-// header)", "truncated PNG (no IEND chunk at its end)", "truncated JPEG (no end-of-image marker
+// bytes and, for PNG and JPEG, its last KiB, or its chunk / segment structure when the end marker
+// is not there: data appended after the image is allowed); empty when it looks decodable. One of
+// "missing image", "not a regular file", "empty image file", "cannot read the image: <reason>",
+// "not a decodable image (unknown or corrupt header)", "truncated PNG (no IEND chunk at its end)", "truncated JPEG (no end-of-image marker
 // at its end)". A truncated JPEG must be caught here: OpenCV decodes it without an error, the
 // missing part grey, and only logs a warning.
 std::string ImageFileProblem(const std::string& path);
