@@ -166,6 +166,20 @@ TEST(CliCheckpoint, ResumeRefusesAnotherConfigurationAMissingCheckpointAndAnothe
 // fails with EFBIG as it would with ENOSPC): the run fails with exit 1 and the message, and the
 // previous checkpoint stays as it was, byte for byte. The sequence grows between the two runs
 // (as a live recording does): the resumed run continues where the checkpoint ends.
+// A run without checkpoints into the folder of one with checkpoints removes the old checkpoint:
+// it would pair with the new config.yaml, and --resume would rebuild the old run's loops.
+TEST(CliCheckpoint, ALaterRunWithoutCheckpointsRemovesTheEarlierCheckpoint) {
+  test::TempDir dir;
+  const std::string out = dir.file("out");
+  ASSERT_EQ(RunCli(DemoRun(out, "--checkpoint-every 100")).exit_code, 0);
+  ASSERT_TRUE(fs::exists(out + "/checkpoint.ldck"));
+  ASSERT_EQ(RunCli(DemoRun(out, "--set detector.alpha=0.5")).exit_code, 0);
+  EXPECT_FALSE(fs::exists(out + "/checkpoint.ldck"));
+  const Outcome o = RunCli(DemoRun(out, "--set detector.alpha=0.5 --resume"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + out + "/checkpoint.ldck: no checkpoint to resume from")) << o.output;
+}
+
 TEST(CliCheckpoint, AFailedCheckpointSaveLeavesThePreviousCheckpointIntact) {
   test::TempDir dir;
   const std::string root = MakeKitti(dir, 20);
@@ -213,8 +227,9 @@ TEST(CliDeterminism, LoopsCsvIsByteIdenticalAcrossRunsPipeliningAndThreadCounts)
   EXPECT_NE(loops.find(",loop,"), std::string::npos);  // there is something to agree on
   EXPECT_EQ(Slurp(dir.file("b/loops.csv")), loops);
   EXPECT_EQ(Slurp(dir.file("c/loops.csv")), loops);
-  EXPECT_EQ(Slurp(dir.file("b/vocabulary.ldv")), Slurp(dir.file("a/vocabulary.ldv")));
-  EXPECT_EQ(Slurp(dir.file("c/vocabulary.ldv")), Slurp(dir.file("a/vocabulary.ldv")));
+  // config/sample.yaml names the shipped vocabulary: none is trained or written (training's own
+  // independence of the thread count is VocabularyTraining.ResultDoesNotDependOnTheThreadCount).
+  EXPECT_FALSE(fs::exists(dir.file("a/vocabulary.ldv")));
   EXPECT_EQ(Slurp(dir.file("c/metrics.json")), Slurp(dir.file("a/metrics.json")));
   // The timing lives in frame_times.csv, not in loops.csv.
   EXPECT_EQ(loops.substr(0, loops.find('\n')).find("_ms"), std::string::npos);
@@ -317,7 +332,7 @@ TEST(CliBadImages, ATruncatedJpegIsRefusedBeforeAnyWorkNamingIt) {
     cv::imwrite(root + name, cv::imread(kDemo + "/sequences/00/image_0/" + std::string(name).substr(1, 6) + ".png", cv::IMREAD_GRAYSCALE));
   }
   const std::string config = dir.file("folder.yaml");
-  test::WriteText(config, "dataset:\n  type: folder\n  root: " + root + "\nvocabulary:\n  k: 4\n  levels: 2\n  train_step: 1\n");
+  test::WriteText(config, "dataset:\n  type: folder\n  root: " + root + "\nvocabulary:\n  k: 4\n  levels: 3\n  train_step: 1\n");
   const std::string jpeg = Slurp(root + "/000005.jpg");
   test::WriteText(root + "/000005.jpg", jpeg.substr(0, jpeg.size() / 2));
   const Outcome o = RunCli("run --config " + config + " --out " + dir.file("out"));
@@ -582,6 +597,33 @@ TEST(CliBadData, ADirectIndexLevelTheVocabularyDoesNotHaveNamesTheKeyAndTheFile)
                      "  detector.direct_index_levels_up: 2 levels up does not fit this vocabulary of 2 levels (must be 0..1)\n"))
       << o.output;
   EXPECT_TRUE(Snapshot(dir.file("out")).empty()) << "a refused run left files";
+}
+
+// Without a vocabulary file the levels are in the config: refused before any work; in a sweep
+// every setting's level is checked against the vocabulary before any setting runs.
+TEST(CliBadData, ADirectIndexLevelAboveTheTrainedVocabularyIsAConfigError) {
+  test::TempDir dir;
+  const std::string root = MakeKitti(dir, 8);
+  const std::string config = SmallConfig(dir, root);
+  Outcome o = RunCli("run --config " + config + " --set vocabulary.levels=2 --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "  detector: direct_index_levels_up must be < vocabulary.levels (got 2 levels up of a 2-level vocabulary)\n"))
+      << o.output;
+  EXPECT_FALSE(Has(o, "dataset: ")) << "found only after opening the dataset: " << o.output;
+  o = RunCli("sweep --config " + config + " --param detector.direct_index_levels_up=1,3 --out " + dir.file("sweep"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: --param detector.direct_index_levels_up: 1 configuration error\n"
+                     "  detector: direct_index_levels_up must be < vocabulary.levels (got 3 levels up of a 3-level vocabulary)\n"))
+      << o.output;
+  // A vocabulary file's levels are known once it is loaded: every setting is checked then.
+  ASSERT_EQ(RunCli("vocab train --images " + root + "/sequences/00/image_0 --k 4 --levels 2 --out " + dir.file("v.ldv")).exit_code, 0);
+  o = RunCli("sweep --config " + config + " --vocab " + dir.file("v.ldv") + " --param detector.direct_index_levels_up=1,2 --out " +
+             dir.file("sweep"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_TRUE(Has(o, "error: " + dir.file("v.ldv") + ": 1 configuration error\n"
+                     "  detector.direct_index_levels_up: 2 levels up does not fit this vocabulary of 2 levels (must be 0..1)\n"))
+      << o.output;
+  EXPECT_FALSE(fs::exists(dir.file("sweep/pr.csv")));
 }
 
 // --- output folder -------------------------------------------------------------------------

@@ -13,6 +13,7 @@
 #include "tools/feature_pipeline.h"
 #include "tools/progress_bar.h"
 #include "tools/run_outputs.h"
+#include "tools/run_setup.h"
 
 namespace loopdetect::cli {
 namespace {
@@ -46,6 +47,7 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   const RunConfig config = LoadRunConfig(args.common.config, overrides);
   const Dataset dataset = Dataset::Open(config.dataset);
   const auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(args.common.vocabulary));
+  CheckDirectIndexLevel(config, *vocabulary, args.common.vocabulary);
   std::cerr << "bench detector: " << dataset.size() << " frames, vocabulary " << vocabulary->num_words() << " words\n";
 
   // 1. ORB extraction alone, one thread, and the features for the query benchmark.

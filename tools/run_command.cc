@@ -199,6 +199,8 @@ int RunDetector(const RunArgs& args) {
     bar.Finish();
     if (!args.cache.empty() && !cached && first == 0) SaveCachedFeatures(args.cache, feature_key, to_cache);
   }
+  // An earlier run's checkpoint would pair with this run's config.yaml: --resume must not take it.
+  if (!args.resume && args.checkpoint_every == 0) std::filesystem::remove(checkpoint);
   save_vocabulary();
   if (args.checkpoint_every > 0)  // complete: --resume has nothing left
     SaveCheckpoint(args.out, config_yaml, *detector, dataset, results);

@@ -48,8 +48,8 @@ std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const
   return vocabulary;
 }
 
-// The database would refuse a direct-index level the vocabulary does not have, without naming the
-// key or the file: say both.
+}  // namespace
+
 void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name) {
   const int levels_up = config.detector.direct_index_levels_up;
   if (levels_up < vocabulary.levels()) return;
@@ -57,8 +57,6 @@ void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary
                                           " levels up does not fit this vocabulary of " + std::to_string(vocabulary.levels()) +
                                           " levels (must be 0.." + std::to_string(vocabulary.levels() - 1) + ")"});
 }
-
-}  // namespace
 
 std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
                                                 const std::string& feature_key, const std::vector<Features>* cached) {

@@ -18,6 +18,11 @@ namespace loopdetect::cli {
 std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
                                                 const std::string& feature_key, const std::vector<Features>* cached);
 
+// ConfigError "<vocabulary_name>: ... detector.direct_index_levels_up ..." when the vocabulary has
+// no level that many levels above its leaves (the database would refuse it without naming the key
+// or the file).
+void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name);
+
 // Saves a vocabulary trained on the sequence (vocabulary.file empty) as OUT/vocabulary.ldv; does
 // nothing for a vocabulary file. Called with the first output of a run, so that a run that fails
 // earlier leaves the files of an earlier run in OUT as they were.

@@ -136,6 +136,8 @@ int RunSweep(const SweepArgs& args) {
     if (!args.cache.empty()) SaveCachedFeatures(args.cache, feature_key, *features);
   }
   const auto vocabulary = RunVocabulary(base, dataset, args.cache, feature_key, &*features);
+  for (const RunConfig& c : configs)
+    CheckDirectIndexLevel(c, *vocabulary, base.vocabulary.file.empty() ? "the vocabulary trained on the sequence" : base.vocabulary.file);
 
   // Every setting's ground truth, before the detector runs: built once for the settings that
   // share its inputs (all of them unless a ground_truth.* key is swept) and kept for the scoring.

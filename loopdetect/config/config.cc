@@ -427,6 +427,12 @@ void AddRangeProblems(const RunConfig& config, std::vector<std::string>* out) {
   }, &problems);
   AddCheckProblems("verification", [&] { config.detector.verification.Check(); }, &problems);
   AddCheckProblems("ground_truth", [&] { config.ground_truth.Check(); }, &problems);
+  // A vocabulary file's levels are known only once it is loaded (the CLI checks it then).
+  if (config.vocabulary.file.empty() && config.detector.direct_index_levels_up >= config.vocabulary.train.levels &&
+      config.detector.direct_index_levels_up >= 0)
+    problems.push_back("detector: direct_index_levels_up must be < vocabulary.levels (got " +
+                       std::to_string(config.detector.direct_index_levels_up) + " levels up of a " +
+                       std::to_string(config.vocabulary.train.levels) + "-level vocabulary)");
 }
 
 }  // namespace
