@@ -384,6 +384,35 @@ TEST(ReplayCache, SharedAcrossSettingsGivesExactlyTheUncachedDecisions) {
   EXPECT_GT(GetReplayCacheStats(*cache).reused, 0u);
 }
 
+// The pose walk's steps with fewer pose starts are cached under their own options: a setting
+// must never get a walk step's cheaper pose where it asked for the full one, or the reverse.
+TEST(ReplayCache, PoseWalkSettingsWithOtherStepPosesGiveTheUncachedDecisionsAndPoses) {
+  const auto cache = MakeReplayCache();
+  std::size_t walked = 0;
+  for (int starts : {0, -1, 0, 2}) {
+    LoopDetectorOptions o = DemoOptions();
+    o.verify_candidates = 5;
+    o.pose_walk_steps = 30;
+    o.pose_walk_reject = false;  // keep walking loops on this sparse sequence
+    o.pose_walk_cos = 0.3;       // walk from most matches (frames ~10 m apart)
+    o.pose_walk_essential_ransacs = starts;
+    LoopDetector plain(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+    LoopDetector cached(Demo().vocabulary, o, {}, Demo().dataset.intrinsics());
+    cached.UseReplayCache(cache);
+    const auto a = RunDetector(&cached, 0, Demo().dataset.size());
+    const auto b = RunDetector(&plain, 0, Demo().dataset.size());
+    ExpectSameDecisions(a, b);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].verification.has_pose, b[i].verification.has_pose) << i;
+      EXPECT_TRUE(a[i].verification.rotation == b[i].verification.rotation) << i;
+      EXPECT_TRUE(a[i].verification.translation == b[i].verification.translation) << i;
+      EXPECT_EQ(a[i].candidates_verified, b[i].candidates_verified) << i;
+      if (a[i].candidates_verified > o.verify_candidates) ++walked;  // at least one walk step
+    }
+  }
+  EXPECT_GT(walked, 0u) << "no setting walked: the test does not exercise the walk's cache entries";
+}
+
 TEST(ReplayCache, RefusesAFrameThatDiffersFromTheCachedOne) {
   const auto cache = MakeReplayCache();
   LoopDetector first(Demo().vocabulary, DemoOptions());
