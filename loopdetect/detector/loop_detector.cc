@@ -268,8 +268,7 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
         r->candidate = frame;
         // A cheaper walk pose only had to tell sides: the match gets the full pose.
         const bool walk_pose_is_full =
-            options.pose_walk_essential_ransacs < 0 ||
-            options.pose_walk_essential_ransacs == options.verification.pose_essential_ransacs;
+            walk_verifier.options().pose_essential_ransacs == verifier.options().pose_essential_ransacs;
         r->verification = walk_pose_is_full && frame != before
                               ? std::move(v)
                               : VerifyAgainst(features, fv, static_cast<FrameId>(frame), PoseMode::kFull);

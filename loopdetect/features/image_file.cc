@@ -83,9 +83,7 @@ bool JpegReachesEnd(const std::string& b) {
 // PNG and JPEG files end with a marker: a file cut short lacks it. The last KiB is searched
 // first; only when the marker is not there (a truncated file, or data appended after the image:
 // motion photos append a video) is the whole file's structure walked.
-std::string TruncationProblem(const std::string& path, std::size_t size) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return std::string("cannot read the image: ") + std::strerror(errno);
+std::string TruncationProblem(int fd, std::size_t size) {
   std::string head, tail;
   const std::size_t tail_size = std::min(size, kTailBytes);
   bool ok = ReadAt(fd, 0, std::min<std::size_t>(size, 8), &head) &&
@@ -98,7 +96,6 @@ std::string TruncationProblem(const std::string& path, std::size_t size) {
   if (jpeg) ends = tail.find("\xFF\xD9") != std::string::npos;
   std::string whole;
   if (!ends && ReadAt(fd, 0, size, &whole)) ends = png ? PngReachesEnd(whole) : JpegReachesEnd(whole);
-  ::close(fd);
   if (ends) return {};
   return png ? "truncated PNG (no IEND chunk at its end)" : "truncated JPEG (no end-of-image marker at its end)";
 }
@@ -113,13 +110,12 @@ std::string ImageFileProblem(const std::string& path) {
   }
   if (!S_ISREG(st.st_mode)) return "not a regular file";
   if (st.st_size == 0) return "empty image file";
-  {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return std::string("cannot read the image: ") + std::strerror(errno);
-    ::close(fd);
-  }
-  if (!cv::haveImageReader(path)) return "not a decodable image (unknown or corrupt header)";
-  return TruncationProblem(path, static_cast<std::size_t>(st.st_size));
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return std::string("cannot read the image: ") + std::strerror(errno);
+  std::string problem = cv::haveImageReader(path) ? TruncationProblem(fd, static_cast<std::size_t>(st.st_size))
+                                                  : "not a decodable image (unknown or corrupt header)";
+  ::close(fd);
+  return problem;
 }
 
 cv::Mat ReadImageFile(const std::string& path, int flags, const std::string& where) {
