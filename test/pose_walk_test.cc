@@ -5,6 +5,7 @@
 #include <memory>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "loopdetect/core/random.h"
@@ -32,13 +33,15 @@ Street MakeStreet(std::uint64_t seed) {
 
 const CameraIntrinsics kCamera{400.0, 400.0, 320.0, 240.0};
 
-// The view from (0, 0, z) looking down +z, 640x480, with a few descriptor bits flipped.
-Features View(const Street& s, double z, internal::Random& rng) {
+// The view from `centre`, turned `yaw` radians from +z towards +x, 640x480, with a few descriptor
+// bits flipped.
+Features View(const Street& s, const Eigen::Vector3d& centre, double yaw, internal::Random& rng) {
   Features f;
   f.image_width = 640;
   f.image_height = 480;
+  const Eigen::Matrix3d world_to_camera = Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitY()).toRotationMatrix();
   for (std::size_t i = 0; i < s.points.size(); ++i) {
-    const Eigen::Vector3d p = s.points[i] - Eigen::Vector3d(0, 0, z);
+    const Eigen::Vector3d p = world_to_camera * (s.points[i] - centre);
     if (p.z() < 1.0 || p.z() > 30.0) continue;
     const double u = kCamera.fx * p.x() / p.z() + kCamera.cx, v = kCamera.fy * p.y() / p.z() + kCamera.cy;
     if (u < 0 || u >= 640 || v < 0 || v >= 480) continue;
@@ -56,6 +59,8 @@ Features View(const Street& s, double z, internal::Random& rng) {
   }
   return f;
 }
+
+Features View(const Street& s, double z, internal::Random& rng) { return View(s, Eigen::Vector3d(0, 0, z), 0.0, rng); }
 
 // Runs both passes (first z = 0..50 m, 1 m and 1 s apart; then again 100 s later) and returns,
 // per detected loop on the first (`pass` 0) or second pass, the distance between the query and
@@ -113,6 +118,71 @@ TEST(PoseWalk, MatchesFromBehindOnAStraightFirstDriveAreRejected) {
   ASSERT_GE(LoopDistances(options, 0).size(), 10u);
   options.pose_walk_steps = 30;
   EXPECT_TRUE(LoopDistances(options, 0).empty());
+}
+
+// The second drive follows the street to z = 20 m, then turns right (10 degrees a metre) and leaves
+// it, while the first drive went straight on: the views after the turn still share the street
+// ahead with old frames that are metres away. Returns per loop of the second drive the distance
+// between the query's and the match's centres, metres.
+std::vector<double> TurnOffDistances(const LoopDetectorOptions& options) {
+  const Street street = MakeStreet(7);
+  internal::Random rng(11);
+  std::vector<Features> frames;
+  std::vector<Eigen::Vector3d> centres;
+  for (int i = 0; i <= 50; ++i) centres.emplace_back(0, 0, i);
+  const std::size_t first_drive = centres.size();
+  Eigen::Vector3d c(0, 0, 0);
+  std::vector<double> yaws(first_drive, 0.0);
+  double yaw = 0.0;
+  for (int i = 0; i <= 40; ++i) {
+    centres.push_back(c);
+    yaws.push_back(yaw);
+    if (i >= 20) yaw = std::min(yaw + 10.0 * M_PI / 180.0, M_PI / 2);
+    c += Eigen::Vector3d(std::sin(yaw), 0, std::cos(yaw));
+  }
+  for (std::size_t i = 0; i < centres.size(); ++i) frames.push_back(View(street, centres[i], yaws[i], rng));
+  std::vector<std::vector<Descriptor256>> training;
+  for (const Features& f : frames) training.push_back(f.descriptors);
+  VocabularyTrainOptions vo;
+  vo.branching = 8;
+  vo.levels = 4;
+  auto vocabulary = std::make_shared<const Vocabulary>(Vocabulary::Train(training, vo));
+  LoopDetector detector(vocabulary, options, {}, kCamera);
+  std::vector<double> distances;
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const double t = f < first_drive ? static_cast<double>(f) : 100.0 + static_cast<double>(f - first_drive);
+    const DetectionResult r = detector.Process(frames[f], t);
+    if (f >= first_drive && r.status == DetectionStatus::kLoop)
+      distances.push_back((centres[f] - centres[static_cast<std::size_t>(r.match)]).norm());
+  }
+  return distances;
+}
+
+// The shipped walk (config/kitti05.yaml): sides confirmed by the next old frame, a wider
+// "beside" cone. The confirmation must not stop true crossings: same places as without it.
+LoopDetectorOptions ShippedWalk() {
+  LoopDetectorOptions options;
+  options.pose_walk_steps = 30;
+  options.pose_walk_confirm_side = true;
+  options.pose_walk_cos = 0.3;
+  return options;
+}
+
+TEST(PoseWalk, ConfirmedSidesStillEndAtTheQuerysPosition) {
+  const std::vector<double> distances = LoopDistances(ShippedWalk(), 1);
+  ASSERT_GE(distances.size(), 20u);
+  for (double d : distances) EXPECT_LE(d, 1.0);
+  EXPECT_TRUE(LoopDistances(ShippedWalk(), 0).empty());
+}
+
+TEST(PoseWalk, ASecondDriveThatTurnsOffTheStreetMatchesOnlyNearbyOldFrames) {
+  for (const bool confirm : {false, true}) {
+    LoopDetectorOptions options = ShippedWalk();
+    options.pose_walk_confirm_side = confirm;
+    const std::vector<double> distances = TurnOffDistances(options);
+    ASSERT_GE(distances.size(), 20u) << confirm;
+    for (double d : distances) EXPECT_LE(d, 4.0) << confirm;
+  }
 }
 
 }  // namespace

@@ -96,6 +96,16 @@ struct LoopDetectorOptions {
   double pose_walk_cos = 0.7;
   // Reject the loop when the walk does not reach the crossing (else keep the first match).
   bool pose_walk_reject = true;
+  // Confirm each side the walk reads by the next old frame. A narrow field of view lets the
+  // five-point pose mistake a yaw rotation for a sideways translation (the bas-relief ambiguity):
+  // the pose then reads "beside" while the old camera is still metres behind, and the walk stopped
+  // there as if the old path passed the query. When the old frame after a crossing (after a
+  // "beside" first match, the next or the previous one) still reads the starting side, the reading
+  // was wrong and the walk goes on; a reading that puts the old camera more than 30 degrees above
+  // or below the query (both ride on the road) reads no side at all. Costs one verification per
+  // crossing. On the KITTI 00 render, where the car turns off the old street at frame 1636, this
+  // removed all 16 false loops (at 5-18 m), for 12 of 699 true ones; 05: 2 of 386, 07: 2 of 22.
+  bool pose_walk_confirm_side = false;
   // Reject the loop when the walk's match keeps fewer than this fraction of the inliers of the
   // frame it started from (0 = off), in [0, 1].
   double pose_walk_min_inlier_fraction = 0.0;

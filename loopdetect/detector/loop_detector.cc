@@ -10,6 +10,7 @@
 #include <mutex>
 #include <stdexcept>
 
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 
 #include "loopdetect/detector/loop_detector_impl.h"
@@ -229,52 +230,93 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
   }
 }
 
+int LoopDetector::Impl::WalkSide(const GeometricVerificationResult& v) const {
+  if (!v.has_pose) return 0;
+  const double cz = -(v.rotation.transpose() * v.translation).z();
+  return cz < -options.pose_walk_cos ? 1 : (cz > options.pose_walk_cos ? -1 : 0);
+}
+
+bool LoopDetector::Impl::Vertical(const GeometricVerificationResult& v) const {
+  // Both cameras ride on the road: a direction between them steeper than 30 degrees is noise.
+  return v.has_pose && std::abs((v.rotation.transpose() * v.translation).y()) > 0.5;
+}
+
 bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const {
-  // +1: the match is behind the query, -1: ahead, 0: neither (beside, or no pose).
-  auto side = [&](const GeometricVerificationResult& v) {
-    if (!v.has_pose) return 0;
-    const double cz = -(v.rotation.transpose() * v.translation).z();
-    return cz < -options.pose_walk_cos ? 1 : (cz > options.pose_walk_cos ? -1 : 0);
+  const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
+  // The old frame at `frame` verified with the walk's options, or nothing (out of range, failed).
+  auto verify_walk_frame = [&](std::int64_t frame) -> std::optional<GeometricVerificationResult> {
+    if (frame < 0 || frame > last) return std::nullopt;
+    GeometricVerificationResult v = VerifyAgainst(features, fv, static_cast<FrameId>(frame), PoseMode::kWalkStep);
+    ++r->candidates_verified;
+    if (!v.verified) return std::nullopt;
+    return v;
   };
-  const int step = side(r->verification);
+  // A reading is wrong when the next old frame in its direction still reads the side before it.
+  auto still_reads = [&](const std::optional<GeometricVerificationResult>& neighbour, int side) {
+    return neighbour && WalkSide(*neighbour) == side;
+  };
+  // The walk goes from `frame` in direction `step`: +1 while the old camera is behind the query,
+  // -1 while it is ahead, 0 for no walk (beside).
+  int step = WalkSide(r->verification);
+  std::int64_t frame = r->candidate;
+  GeometricVerificationResult v;
+  int frame_inliers = r->verification.num_inliers;
+  if (step == 0 && options.pose_walk_confirm_side) {
+    // "Beside" is also what a wrong pose reads (see pose_walk_confirm_side): when the next old
+    // frame is still behind (or the previous one already ahead), walk from there.
+    for (const int direction : {1, -1}) {
+      auto neighbour = verify_walk_frame(frame + direction);
+      if (still_reads(neighbour, direction)) {
+        step = direction;
+        frame += direction;
+        frame_inliers = neighbour->num_inliers;
+        v = std::move(*neighbour);
+        break;
+      }
+    }
+  }
   if (step != 0) {
-    const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
-    std::int64_t frame = r->candidate;
-    GeometricVerificationResult v;
     bool crossed = false;
     // The last frame still on the starting side: at the crossing, the old camera passed the query
     // between it and `frame`; the one with more inliers is kept (frames may be metres apart).
-    std::int64_t before = r->candidate;
-    int before_inliers = r->verification.num_inliers;
+    std::int64_t before = frame;
+    int before_inliers = frame_inliers;
     for (int i = 0; i < options.pose_walk_steps && !crossed; ++i) {
-      if (frame + step < 0 || frame + step > last) break;
-      const auto f = static_cast<FrameId>(frame + step);
-      GeometricVerificationResult next = VerifyAgainst(features, fv, f, PoseMode::kWalkStep);
-      ++r->candidates_verified;
-      if (!next.verified) break;
-      crossed = side(next) != step;
+      auto next = verify_walk_frame(frame + step);
+      if (!next) break;
+      crossed = WalkSide(*next) != step && !(options.pose_walk_confirm_side && Vertical(*next));
+      if (crossed && options.pose_walk_confirm_side) {
+        auto after = verify_walk_frame(frame + 2 * step);
+        if (still_reads(after, step)) {  // a wrong pose: the old camera is still on this side
+          crossed = false;
+          frame += step;
+          next = std::move(after);
+        }
+      }
       if (!crossed) {
         before = frame + step;
-        before_inliers = next.num_inliers;
+        before_inliers = next->num_inliers;
       }
       frame += step;
-      v = std::move(next);
+      v = std::move(*next);
     }
     if (!crossed && options.pose_walk_reject) return false;
     const int start_inliers = r->verification.num_inliers;
     if (crossed) {
       if (before_inliers > v.num_inliers) frame = before;  // the frame before the crossing is the better view
-      if (frame != r->candidate) {
-        r->candidate = frame;
-        // A cheaper walk pose only had to tell sides: the match gets the full pose.
-        const bool walk_pose_is_full =
-            walk_verifier.options().pose_essential_ransacs == verifier.options().pose_essential_ransacs;
-        r->verification = walk_pose_is_full && frame != before
-                              ? std::move(v)
-                              : VerifyAgainst(features, fv, static_cast<FrameId>(frame), PoseMode::kFull);
-        r->score = database.vocabulary().Score(bow, database.bow(static_cast<FrameId>(frame)));
-        r->nss = r->expected_score > 0 ? r->score / r->expected_score : r->score;
-      }
+    } else {
+      frame = r->candidate;  // not rejected: keep the first match
+    }
+    if (frame != r->candidate) {
+      r->candidate = frame;
+      // A cheaper walk pose only had to tell sides: the match gets the full pose.
+      const bool walk_pose_is_full =
+          walk_verifier.options().pose_essential_ransacs == verifier.options().pose_essential_ransacs;
+      r->verification = walk_pose_is_full && frame != before
+                            ? std::move(v)
+                            : VerifyAgainst(features, fv, static_cast<FrameId>(frame), PoseMode::kFull);
+      r->score = database.vocabulary().Score(bow, database.bow(static_cast<FrameId>(frame)));
+      r->nss = r->expected_score > 0 ? r->score / r->expected_score : r->score;
     }
     // Nearer the query the view should get better, not worse: losing most inliers on the way
     // means the old path turns away from the query's.

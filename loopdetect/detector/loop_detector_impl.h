@@ -57,6 +57,9 @@ struct LoopDetector::Impl {
   std::vector<QueryResult> CachedQuery(const BowVector& bow, std::int64_t last) const;
   void CachedTransform(const Features& features, BowVector* bow, FeatureVector* fv) const;
 
+  // +1: the old camera of `v` is behind the query camera, -1: ahead, 0: neither (beside, or no pose).
+  int WalkSide(const GeometricVerificationResult& v) const;
+  bool Vertical(const GeometricVerificationResult& v) const;
   bool PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const;
 
   LoopDetectorOptions options;
