@@ -23,7 +23,7 @@ detector:
   dislocal_s: 2.0
   direct_index_levels_up: 2
   # Improvements over DLoopDetector (k: 3, verify_candidates: 1, pose_walk_steps: 0, confirm_window: 0,
-  # min_inliers: 12 reproduce it). Measured on the KITTI 05/06/07 renders, see the git log.
+  # min_inliers: 12 reproduce it). Measured on the KITTI 00/05/06/07/08/09 renders: README "Results".
   verify_candidates: 50      # verify the island's 50 best frames, keep the most inliers
   pose_walk_steps: 30        # walk along the old path to where it passes the query (needs calib)
   pose_walk_confirm_side: true    # a side the walk reads must hold at the next old frame (00: 16 false loops -> 0)
