@@ -1,5 +1,6 @@
 // The pose walk on a synthetic street: a forward camera drives down a corridor of textured points
 // twice; on the second pass every verified match must be the old frame at the query's position.
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <memory>
@@ -60,20 +61,21 @@ Features View(const Street& s, const Eigen::Vector3d& centre, double yaw, intern
   return f;
 }
 
-Features View(const Street& s, double z, internal::Random& rng) { return View(s, Eigen::Vector3d(0, 0, z), 0.0, rng); }
 
 // Runs both passes (first z = 0..50 m, 1 m and 1 s apart; then again 100 s later) and returns,
 // per detected loop on the first (`pass` 0) or second pass, the distance between the query and
 // its match, metres.
-std::vector<double> LoopDistances(const LoopDetectorOptions& options, int pass) {
+std::vector<double> LoopDistances(const LoopDetectorOptions& options, int pass, double second_drive_x = 0.0,
+                                  double spacing_m = 1.0) {
   const Street street = MakeStreet(7);
   internal::Random rng(11);
   std::vector<Features> frames;
   std::vector<double> z;
+  const int per_drive = static_cast<int>(std::lround(50.0 / spacing_m)) + 1;
   for (int p = 0; p < 2; ++p)
-    for (int i = 0; i <= 50; ++i) {
-      z.push_back(i);
-      frames.push_back(View(street, i, rng));
+    for (int i = 0; i < per_drive; ++i) {
+      z.push_back(i * spacing_m);
+      frames.push_back(View(street, Eigen::Vector3d(p == 1 ? second_drive_x : 0.0, 0, z.back()), 0.0, rng));
     }
   std::vector<std::vector<Descriptor256>> training;
   for (const Features& f : frames) training.push_back(f.descriptors);
@@ -83,10 +85,11 @@ std::vector<double> LoopDistances(const LoopDetectorOptions& options, int pass) 
   auto vocabulary = std::make_shared<const Vocabulary>(Vocabulary::Train(training, vo));
   LoopDetector detector(vocabulary, options, {}, kCamera);
   std::vector<double> distances;
+  const auto first = static_cast<std::size_t>(per_drive);
   for (std::size_t f = 0; f < frames.size(); ++f) {
-    const double t = f <= 50 ? static_cast<double>(f) : 100.0 + static_cast<double>(f - 51);
+    const double t = f < first ? z[f] : 100.0 + z[f];  // 1 m/s
     const DetectionResult r = detector.Process(frames[f], t);
-    if ((f > 50) == (pass == 1) && r.status == DetectionStatus::kLoop) distances.push_back(std::abs(z[f] - z[static_cast<std::size_t>(r.match)]));
+    if ((f >= first) == (pass == 1) && r.status == DetectionStatus::kLoop) distances.push_back(std::abs(z[f] - z[static_cast<std::size_t>(r.match)]));
   }
   return distances;
 }
@@ -158,13 +161,14 @@ std::vector<double> TurnOffDistances(const LoopDetectorOptions& options) {
   return distances;
 }
 
-// The shipped walk (config/kitti05.yaml): sides confirmed by the next old frame, a wider
-// "beside" cone. The confirmation must not stop true crossings: same places as without it.
+// The shipped walk (config/kitti05.yaml): sides confirmed by the next old frame, the crossing
+// refined. Neither may stop or move true crossings: the same places as without them.
 LoopDetectorOptions ShippedWalk() {
   LoopDetectorOptions options;
   options.pose_walk_steps = 30;
   options.pose_walk_confirm_side = true;
-  options.pose_walk_cos = 0.3;
+  options.pose_walk_refine_crossing = true;
+  options.pose_walk_cos = 0.5;
   return options;
 }
 
@@ -173,6 +177,18 @@ TEST(PoseWalk, ConfirmedSidesStillEndAtTheQuerysPosition) {
   ASSERT_GE(distances.size(), 20u);
   for (double d : distances) EXPECT_LE(d, 1.0);
   EXPECT_TRUE(LoopDistances(ShippedWalk(), 0).empty());
+}
+
+// A second drive 2 m beside the first, frames 0.5 m apart: the old camera leaves the 60-degree
+// "ahead" cone 1.2 m before it passes the query; the refined crossing is where it passes.
+TEST(PoseWalk, ARefinedCrossingOfAParallelDriveIsTheOldFrameBesideTheQuery) {
+  const std::vector<double> refined = LoopDistances(ShippedWalk(), 1, 2.0, 0.5);
+  ASSERT_GE(refined.size(), 80u);
+  for (double d : refined) EXPECT_LE(d, 1.0);
+  LoopDetectorOptions unrefined = ShippedWalk();
+  unrefined.pose_walk_refine_crossing = false;
+  const std::vector<double> at_cone_edge = LoopDistances(unrefined, 1, 2.0, 0.5);
+  EXPECT_GT(*std::max_element(at_cone_edge.begin(), at_cone_edge.end()), 1.0);  // what the refinement mends
 }
 
 TEST(PoseWalk, ASecondDriveThatTurnsOffTheStreetMatchesOnlyNearbyOldFrames) {

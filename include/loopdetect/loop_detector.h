@@ -106,6 +106,11 @@ struct LoopDetectorOptions {
   // crossing. On the KITTI 00 render, where the car turns off the old street at frame 1636, this
   // removed all 16 false loops (at 5-18 m), for 12 of 699 true ones; 05: 2 of 386, 07: 2 of 22.
   bool pose_walk_confirm_side = false;
+  // After the crossing, walk on while the old camera reads "beside" and take the frame where it is
+  // most nearly straight to the side of the query (where the old path passes it). Without this
+  // the walk stops at the edge of the cone (pose_walk_cos): on two parallel lines 3.5 m apart,
+  // still 3-4 m before the passing point.
+  bool pose_walk_refine_crossing = false;
   // Reject the loop when the walk's match keeps fewer than this fraction of the inliers of the
   // frame it started from (0 = off), in [0, 1].
   double pose_walk_min_inlier_fraction = 0.0;

@@ -230,9 +230,16 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
   }
 }
 
+namespace {
+
+// The cosine between the query camera's optical axis and the direction to the old camera.
+double OldCameraForward(const GeometricVerificationResult& v) { return -(v.rotation.transpose() * v.translation).z(); }
+
+}  // namespace
+
 int LoopDetector::Impl::WalkSide(const GeometricVerificationResult& v) const {
   if (!v.has_pose) return 0;
-  const double cz = -(v.rotation.transpose() * v.translation).z();
+  const double cz = OldCameraForward(v);
   return cz < -options.pose_walk_cos ? 1 : (cz > options.pose_walk_cos ? -1 : 0);
 }
 
@@ -281,7 +288,8 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
     // between it and `frame`; the one with more inliers is kept (frames may be metres apart).
     std::int64_t before = frame;
     int before_inliers = frame_inliers;
-    for (int i = 0; i < options.pose_walk_steps && !crossed; ++i) {
+    int steps = 0;
+    for (; steps < options.pose_walk_steps && !crossed; ++steps) {
       auto next = verify_walk_frame(frame + step);
       if (!next) break;
       crossed = WalkSide(*next) != step && !(options.pose_walk_confirm_side && Vertical(*next));
@@ -302,8 +310,26 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
     }
     if (!crossed && options.pose_walk_reject) return false;
     const int start_inliers = r->verification.num_inliers;
+    bool refined = false;
+    if (crossed && options.pose_walk_refine_crossing && WalkSide(v) == 0) {
+      // On through the frames that read "beside": the old camera passes the query where it is
+      // straight to the side.
+      double best = std::abs(OldCameraForward(v));
+      for (std::int64_t f = frame; steps < options.pose_walk_steps; ++steps) {
+        auto next = verify_walk_frame(f + step);
+        if (!next || Vertical(*next) || WalkSide(*next) != 0) break;
+        f += step;
+        if (std::abs(OldCameraForward(*next)) < best) {
+          best = std::abs(OldCameraForward(*next));
+          frame = f;
+          v = std::move(*next);
+          refined = true;
+        }
+      }
+    }
     if (crossed) {
-      if (before_inliers > v.num_inliers) frame = before;  // the frame before the crossing is the better view
+      // The frame before the crossing may be the better view (frames may be metres apart).
+      if (!refined && before_inliers > v.num_inliers) frame = before;
     } else {
       frame = r->candidate;  // not rejected: keep the first match
     }
