@@ -101,10 +101,10 @@ struct LoopDetectorOptions {
   // the pose then reads "beside" while the old camera is still metres behind, and the walk stopped
   // there as if the old path passed the query. When the old frame after a crossing (after a
   // "beside" first match, the next or the previous one) still reads the starting side, the reading
-  // was wrong and the walk goes on; a reading that puts the old camera more than 30 degrees above
-  // or below the query (both ride on the road) reads no side at all. Costs one verification per
-  // crossing. On the KITTI 00 render, where the car turns off the old street at frame 1636, this
-  // removed all 16 false loops (at 5-18 m), for 12 of 699 true ones; 05: 2 of 386, 07: 2 of 22.
+  // was wrong and the walk goes on; a verified frame without a pose, or with one that puts the old
+  // camera more than 30 degrees above or below the query (both ride on the road), reads no side
+  // at all. Costs one verification per crossing. On the KITTI 00 render, where the car turns off
+  // the old street at frame 1636, this removed all 16 false loops (at 5-18 m).
   bool pose_walk_confirm_side = false;
   // After the crossing, walk on while the old camera reads "beside" and take the frame where it is
   // most nearly straight to the side of the query (where the old path passes it). Without this

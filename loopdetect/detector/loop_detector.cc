@@ -243,9 +243,11 @@ int LoopDetector::Impl::WalkSide(const GeometricVerificationResult& v) const {
   return cz < -options.pose_walk_cos ? 1 : (cz > options.pose_walk_cos ? -1 : 0);
 }
 
-bool LoopDetector::Impl::Vertical(const GeometricVerificationResult& v) const {
-  // Both cameras ride on the road: a direction between them steeper than 30 degrees is noise.
-  return v.has_pose && std::abs((v.rotation.transpose() * v.translation).y()) > 0.5;
+bool LoopDetector::Impl::ReadsNoSide(const GeometricVerificationResult& v) const {
+  if (!options.pose_walk_confirm_side) return false;
+  // No pose, or one that puts the old camera more than 30 degrees above or below the query (both
+  // ride on the road): noise, not a side.
+  return !v.has_pose || std::abs((v.rotation.transpose() * v.translation).y()) > 0.5;
 }
 
 bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const {
@@ -292,7 +294,7 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
     for (; steps < options.pose_walk_steps && !crossed; ++steps) {
       auto next = verify_walk_frame(frame + step);
       if (!next) break;
-      crossed = WalkSide(*next) != step && !(options.pose_walk_confirm_side && Vertical(*next));
+      crossed = WalkSide(*next) != step && !ReadsNoSide(*next);
       if (crossed && options.pose_walk_confirm_side) {
         auto after = verify_walk_frame(frame + 2 * step);
         if (still_reads(after, step)) {  // a wrong pose: the old camera is still on this side
@@ -317,8 +319,10 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
       double best = std::abs(OldCameraForward(v));
       for (std::int64_t f = frame; steps < options.pose_walk_steps; ++steps) {
         auto next = verify_walk_frame(f + step);
-        if (!next || Vertical(*next) || WalkSide(*next) != 0) break;
+        if (!next) break;
         f += step;
+        if (ReadsNoSide(*next)) continue;
+        if (WalkSide(*next) != 0) break;
         if (std::abs(OldCameraForward(*next)) < best) {
           best = std::abs(OldCameraForward(*next));
           frame = f;

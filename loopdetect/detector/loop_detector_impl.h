@@ -59,7 +59,7 @@ struct LoopDetector::Impl {
 
   // +1: the old camera of `v` is behind the query camera, -1: ahead, 0: neither (beside, or no pose).
   int WalkSide(const GeometricVerificationResult& v) const;
-  bool Vertical(const GeometricVerificationResult& v) const;
+  bool ReadsNoSide(const GeometricVerificationResult& v) const;
   bool PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const;
 
   LoopDetectorOptions options;
