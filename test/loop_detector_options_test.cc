@@ -15,6 +15,8 @@ TEST(LoopDetectorOptions, PoseWalkIsOffByDefaultLikeDLoopDetector) {
   EXPECT_DOUBLE_EQ(o.pose_walk_min_inlier_fraction, 0.0);
   EXPECT_DOUBLE_EQ(o.pose_walk_max_flow_px, 0.0);
   EXPECT_EQ(o.pose_walk_essential_ransacs, -1);  // the walk's steps use the verification's pose
+  EXPECT_FALSE(o.pose_walk_confirm_side);
+  EXPECT_FALSE(o.pose_walk_refine_crossing);
   EXPECT_EQ(o.confirm_window, 0);
   EXPECT_DOUBLE_EQ(o.max_neighbour_inlier_ratio, 0.0);
   EXPECT_NO_THROW(o.Check());
@@ -43,14 +45,18 @@ TEST(LoopDetectorOptions, OutOfRangePoseWalkValuesAreAllListed) {
 TEST(LoopDetectorOptions, EveryPoseWalkOptionHasAConfigKey) {
   const RunConfig c = MakeRunConfig({"dataset.root=/data/kitti", "detector.pose_walk_steps=30", "detector.pose_walk_cos=0.5",
                                      "detector.pose_walk_reject=false", "detector.pose_walk_min_inlier_fraction=0.25",
-                                     "detector.pose_walk_max_flow_px=80", "detector.pose_walk_essential_ransacs=0"});
+                                     "detector.pose_walk_max_flow_px=80", "detector.pose_walk_essential_ransacs=0",
+                                     "detector.pose_walk_confirm_side=true", "detector.pose_walk_refine_crossing=true"});
   EXPECT_EQ(c.detector.pose_walk_steps, 30);
   EXPECT_DOUBLE_EQ(c.detector.pose_walk_cos, 0.5);
   EXPECT_FALSE(c.detector.pose_walk_reject);
   EXPECT_DOUBLE_EQ(c.detector.pose_walk_min_inlier_fraction, 0.25);
   EXPECT_DOUBLE_EQ(c.detector.pose_walk_max_flow_px, 80.0);
   EXPECT_EQ(c.detector.pose_walk_essential_ransacs, 0);
+  EXPECT_TRUE(c.detector.pose_walk_confirm_side);
+  EXPECT_TRUE(c.detector.pose_walk_refine_crossing);
   EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_steps"), "30");
+  EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_refine_crossing"), "true");
   EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_reject"), "false");
 }
 

@@ -188,6 +188,7 @@ TEST(PoseWalk, ARefinedCrossingOfAParallelDriveIsTheOldFrameBesideTheQuery) {
   LoopDetectorOptions unrefined = ShippedWalk();
   unrefined.pose_walk_refine_crossing = false;
   const std::vector<double> at_cone_edge = LoopDistances(unrefined, 1, 2.0, 0.5);
+  ASSERT_FALSE(at_cone_edge.empty());
   EXPECT_GT(*std::max_element(at_cone_edge.begin(), at_cone_edge.end()), 1.0);  // what the refinement mends
 }
 

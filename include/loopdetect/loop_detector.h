@@ -103,13 +103,15 @@ struct LoopDetectorOptions {
   // "beside" first match, the next or the previous one) still reads the starting side, the reading
   // was wrong and the walk goes on; a verified frame without a pose, or with one that puts the old
   // camera more than 30 degrees above or below the query (both ride on the road), reads no side
-  // at all. Costs one verification per crossing. On the KITTI 00 render, where the car turns off
-  // the old street at frame 1636, this removed all 16 false loops (at 5-18 m).
+  // at all. Costs one verification per crossing and per reading it overturns, and up to two for a
+  // first match that reads "beside"; they count against pose_walk_steps. On the KITTI 00 render,
+  // where the car turns off the old street at frame 1636, this removed all 16 false loops (5-18 m).
   bool pose_walk_confirm_side = false;
   // After the crossing, walk on while the old camera reads "beside" and take the frame where it is
   // most nearly straight to the side of the query (where the old path passes it). Without this
   // the walk stops at the edge of the cone (pose_walk_cos): on two parallel lines 3.5 m apart,
-  // still 3-4 m before the passing point.
+  // still 3-4 m before the passing point. Its frames count against pose_walk_steps. A first match
+  // that already reads "beside" is kept as it is (no walk, no refinement).
   bool pose_walk_refine_crossing = false;
   // Reject the loop when the walk's match keeps fewer than this fraction of the inliers of the
   // frame it started from (0 = off), in [0, 1].

@@ -262,7 +262,7 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
   };
   // A reading is wrong when the next old frame in its direction still reads the side before it.
   auto still_reads = [&](const std::optional<GeometricVerificationResult>& neighbour, int side) {
-    return neighbour && WalkSide(*neighbour) == side;
+    return neighbour && !ReadsNoSide(*neighbour) && WalkSide(*neighbour) == side;
   };
   // The walk goes from `frame` in direction `step`: +1 while the old camera is behind the query,
   // -1 while it is ahead, 0 for no walk (beside).
@@ -290,17 +290,24 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
     // between it and `frame`; the one with more inliers is kept (frames may be metres apart).
     std::int64_t before = frame;
     int before_inliers = frame_inliers;
-    int steps = 0;
+    int steps = 0;  // old frames verified along the path
+    // The frame after the crossing, verified to confirm it (nothing if it failed verification).
+    std::optional<GeometricVerificationResult> past_crossing;
+    bool past_crossing_checked = false;
     for (; steps < options.pose_walk_steps && !crossed; ++steps) {
       auto next = verify_walk_frame(frame + step);
       if (!next) break;
       crossed = WalkSide(*next) != step && !ReadsNoSide(*next);
       if (crossed && options.pose_walk_confirm_side) {
         auto after = verify_walk_frame(frame + 2 * step);
+        ++steps;
         if (still_reads(after, step)) {  // a wrong pose: the old camera is still on this side
           crossed = false;
           frame += step;
           next = std::move(after);
+        } else {
+          past_crossing = std::move(after);
+          past_crossing_checked = true;
         }
       }
       if (!crossed) {
@@ -317,11 +324,18 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
       // On through the frames that read "beside": the old camera passes the query where it is
       // straight to the side.
       double best = std::abs(OldCameraForward(v));
-      for (std::int64_t f = frame; steps < options.pose_walk_steps; ++steps) {
-        auto next = verify_walk_frame(f + step);
+      for (std::int64_t f = frame;;) {
+        std::optional<GeometricVerificationResult> next;
+        if (past_crossing_checked) {
+          next = std::move(past_crossing);
+          past_crossing_checked = false;
+        } else if (steps < options.pose_walk_steps) {
+          next = verify_walk_frame(f + step);
+          ++steps;
+        }
         if (!next) break;
         f += step;
-        if (ReadsNoSide(*next)) continue;
+        if (!next->has_pose || ReadsNoSide(*next)) continue;
         if (WalkSide(*next) != 0) break;
         if (std::abs(OldCameraForward(*next)) < best) {
           best = std::abs(OldCameraForward(*next));

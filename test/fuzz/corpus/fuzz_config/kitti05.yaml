@@ -19,13 +19,18 @@ vocabulary:
   train_step: 3
 detector:
   alpha: 0.3
-  k: 3
+  k: 0                       # DLoopDetector: 3; confirm_window below is the stronger consistency check
   dislocal_s: 2.0
   direct_index_levels_up: 2
-  # Improvements over DLoopDetector (verify_candidates: 1, pose_walk_steps: 0, min_inliers: 12
-  # reproduce it). Measured on the KITTI 05/06/07 renders, see the git log.
+  # Improvements over DLoopDetector (k: 3, verify_candidates: 1, pose_walk_steps: 0, confirm_window: 0,
+  # min_inliers: 12 reproduce it). Measured on the KITTI 00/05/06/07/08/09 renders: README "Results".
   verify_candidates: 50      # verify the island's 50 best frames, keep the most inliers
   pose_walk_steps: 30        # walk along the old path to where it passes the query (needs calib)
+  pose_walk_confirm_side: true    # a side the walk reads must hold at the next old frame (00: 16 false loops -> 0)
+  pose_walk_refine_crossing: true # after the crossing, on to where the old camera is straight beside (09: 6 false loops -> 0)
+  pose_walk_cos: 0.5         # "behind" / "ahead": within 60 degrees of the axis
+  pose_walk_essential_ransacs: 1  # the walk's steps only tell sides: 2 pose starts, not 4 (05/06/07 unchanged, 1.23x -> 1.05x ORB)
+  confirm_window: 10         # report frame i's loop only when frame i+1 verifies a match within 10 frames
 verification:
   method: direct_index
   ratio: 0.6
