@@ -27,7 +27,7 @@ detector:
   verify_candidates: 50      # verify the island's 50 best frames, keep the most inliers
   pose_walk_steps: 30        # walk along the old path to where it passes the query (needs calib)
   pose_walk_confirm_side: true    # a side the walk reads must hold at the next old frame (00: 16 false loops -> 0)
-  pose_walk_refine_crossing: true # after the crossing, on to where the old camera is straight beside (09: 6 false loops -> 0)
+  pose_walk_refine_crossing: true # after the crossing, on to where the old camera is straight beside (with cos 0.5: 09 6 false loops -> 0)
   pose_walk_cos: 0.5         # "behind" / "ahead": within 60 degrees of the axis
   pose_walk_essential_ransacs: 1  # the walk's steps only tell sides: 2 pose starts, not 4 (05/06/07 unchanged, 1.23x -> 1.05x ORB)
   confirm_window: 10         # report frame i's loop only when frame i+1 verifies a match within 10 frames
