@@ -62,9 +62,19 @@ Features View(const Street& s, const Eigen::Vector3d& centre, double yaw, intern
 }
 
 
-// Runs both passes (first z = 0..50 m, 1 m and 1 s apart; then again 100 s later) and returns,
-// per detected loop on the first (`pass` 0) or second pass, the distance between the query and
-// its match, metres.
+// A detector with a vocabulary trained on every frame of the drives.
+LoopDetector DetectorFor(const std::vector<Features>& frames, const LoopDetectorOptions& options) {
+  std::vector<std::vector<Descriptor256>> training;
+  for (const Features& f : frames) training.push_back(f.descriptors);
+  VocabularyTrainOptions vo;
+  vo.branching = 8;
+  vo.levels = 4;
+  return LoopDetector(std::make_shared<const Vocabulary>(Vocabulary::Train(training, vo)), options, {}, kCamera);
+}
+
+// Runs both passes (first z = 0..50 m, `spacing_m` apart at 1 m/s; then again 100 s later,
+// `second_drive_x` metres to the side) and returns, per detected loop on the first (`pass` 0) or
+// second pass, the distance along the street between the query and its match, metres.
 std::vector<double> LoopDistances(const LoopDetectorOptions& options, int pass, double second_drive_x = 0.0,
                                   double spacing_m = 1.0) {
   const Street street = MakeStreet(7);
@@ -77,13 +87,7 @@ std::vector<double> LoopDistances(const LoopDetectorOptions& options, int pass, 
       z.push_back(i * spacing_m);
       frames.push_back(View(street, Eigen::Vector3d(p == 1 ? second_drive_x : 0.0, 0, z.back()), 0.0, rng));
     }
-  std::vector<std::vector<Descriptor256>> training;
-  for (const Features& f : frames) training.push_back(f.descriptors);
-  VocabularyTrainOptions vo;
-  vo.branching = 8;
-  vo.levels = 4;
-  auto vocabulary = std::make_shared<const Vocabulary>(Vocabulary::Train(training, vo));
-  LoopDetector detector(vocabulary, options, {}, kCamera);
+  LoopDetector detector = DetectorFor(frames, options);
   std::vector<double> distances;
   const auto first = static_cast<std::size_t>(per_drive);
   for (std::size_t f = 0; f < frames.size(); ++f) {
@@ -144,13 +148,7 @@ std::vector<double> TurnOffDistances(const LoopDetectorOptions& options) {
     c += Eigen::Vector3d(std::sin(yaw), 0, std::cos(yaw));
   }
   for (std::size_t i = 0; i < centres.size(); ++i) frames.push_back(View(street, centres[i], yaws[i], rng));
-  std::vector<std::vector<Descriptor256>> training;
-  for (const Features& f : frames) training.push_back(f.descriptors);
-  VocabularyTrainOptions vo;
-  vo.branching = 8;
-  vo.levels = 4;
-  auto vocabulary = std::make_shared<const Vocabulary>(Vocabulary::Train(training, vo));
-  LoopDetector detector(vocabulary, options, {}, kCamera);
+  LoopDetector detector = DetectorFor(frames, options);
   std::vector<double> distances;
   for (std::size_t f = 0; f < frames.size(); ++f) {
     const double t = f < first_drive ? static_cast<double>(f) : 100.0 + static_cast<double>(f - first_drive);

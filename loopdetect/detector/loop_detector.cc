@@ -337,8 +337,9 @@ bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv,
         f += step;
         if (!next->has_pose || ReadsNoSide(*next)) continue;
         if (WalkSide(*next) != 0) break;
-        if (std::abs(OldCameraForward(*next)) < best) {
-          best = std::abs(OldCameraForward(*next));
+        const double off_side = std::abs(OldCameraForward(*next));
+        if (off_side < best) {
+          best = off_side;
           frame = f;
           v = std::move(*next);
           refined = true;
