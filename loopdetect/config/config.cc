@@ -408,6 +408,9 @@ std::string ConfigToYaml(const RunConfig& config) {
       if (!ec) text = absolute.lexically_normal().string();
     }
     YAML::Emitter value;
+    // Control characters (a CR in a path) do not survive a plain scalar: quoted, they are escaped.
+    const bool has_control = std::any_of(text.begin(), text.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; });
+    if (has_control) value << YAML::DoubleQuoted;
     value << text;
     out += "  " + b.key.substr(dot + 1) + ": " + value.c_str() + "\n";
   }
