@@ -18,6 +18,7 @@
 #include "loopdetect/core/random.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/features.h"
+#include "loopdetect/verification/epipolar.h"
 #include "loopdetect/vocabulary.h"
 
 namespace loopdetect {
@@ -420,6 +421,60 @@ TEST(GeometricVerification, SyntheticTwoViewPoseIsRecoveredAccurately) {
     }
     EXPECT_GE(true_inliers, 290);
   }
+}
+
+// F = K^-T [t]x R(q) K^-1 for a quaternion of any norm, built independently of SampsonResidual.
+Eigen::Matrix3d FundamentalOf(const CameraIntrinsics& K, const double* q, const double* t) {
+  const Eigen::Matrix3d R = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  Eigen::Matrix3d tx;
+  tx << 0.0, -t[2], t[1], t[2], 0.0, -t[0], -t[1], t[0], 0.0;
+  Eigen::Matrix3d k;
+  k << K.fx, 0.0, K.cx, 0.0, K.fy, K.cy, 0.0, 0.0, 1.0;
+  return k.inverse().transpose() * tx * R * k.inverse();
+}
+
+TEST(PoseRefinementCost, AnalyticSampsonJacobianMatchesCentralDifferences) {
+  CameraIntrinsics K;
+  K.fx = 718.9;
+  K.fy = 707.1;
+  K.cx = 607.2;
+  K.cy = 185.2;
+  internal::Random rng(7);
+  const auto uniform = [&rng](double lo, double hi) { return lo + (hi - lo) * rng.Uniform(); };
+  int checked = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    double q[4], t[3];
+    for (double& v : q) v = uniform(-1.0, 1.0);
+    for (double& v : t) v = uniform(-1.0, 1.0);
+    for (double& v : q) v *= 1.0 + 0.5 * trial / 200.0;  // quaternions away from unit norm too
+    const Eigen::Vector2d p1(uniform(0.0, 1241.0), uniform(0.0, 376.0));
+    const Eigen::Vector2d p2(uniform(0.0, 1241.0), uniform(0.0, 376.0));
+    const internal::SampsonPoint point(K, p1, p2);
+    double dq[4], dt[3];
+    const double r = internal::SampsonResidual(point, q, t, dq, dt);
+    const double expected = internal::SampsonDistance(FundamentalOf(K, q, t), p1, p2);
+    if (!std::isfinite(expected)) continue;
+    ++checked;
+    EXPECT_NEAR(r, expected, 1e-9 * (1.0 + std::abs(expected))) << "trial " << trial;
+    EXPECT_EQ(internal::SampsonResidual(point, q, t, nullptr, nullptr), r);
+    const double h = 1e-6;
+    for (int i = 0; i < 7; ++i) {
+      double qp[4] = {q[0], q[1], q[2], q[3]}, qm[4] = {q[0], q[1], q[2], q[3]};
+      double tp[3] = {t[0], t[1], t[2]}, tm[3] = {t[0], t[1], t[2]};
+      if (i < 4) {
+        qp[i] += h;
+        qm[i] -= h;
+      } else {
+        tp[i - 4] += h;
+        tm[i - 4] -= h;
+      }
+      const double numeric = (internal::SampsonDistance(FundamentalOf(K, qp, tp), p1, p2) -
+                              internal::SampsonDistance(FundamentalOf(K, qm, tm), p1, p2)) / (2.0 * h);
+      const double analytic = i < 4 ? dq[i] : dt[i - 4];
+      EXPECT_NEAR(analytic, numeric, 1e-5 * (1.0 + std::abs(numeric))) << "trial " << trial << " parameter " << i;
+    }
+  }
+  EXPECT_GT(checked, 190);
 }
 
 TEST(GeometricVerification, ZeroCeresIterationsReportsTheBestUnrefinedStart) {

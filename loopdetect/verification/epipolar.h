@@ -71,6 +71,19 @@ struct PoseRefinementSummary {
   int iterations = 0;
 };
 
+// One correspondence in normalised coordinates, with what its Sampson residual needs.
+struct SampsonPoint {
+  SampsonPoint(const CameraIntrinsics& K, const Eigen::Vector2d& p1, const Eigen::Vector2d& p2);
+  double inv_fx, inv_fy;
+  Eigen::Vector3d x1, x2;  // K^-1 (u, v, 1)
+};
+
+// Signed Sampson distance (pixels) of the correspondence to F = K^-T [t]x R(q) K^-1, with
+// q = (w, x, y, z) a quaternion of any non-zero norm and t = translation (3): the same value as
+// SampsonDistance(F, p1, p2). When dr_dq (4) / dr_dt (3) are not null they receive the
+// derivatives of that value with respect to q and t.
+double SampsonResidual(const SampsonPoint& point, const double* q, const double* t, double* dr_dq, double* dr_dt);
+
 // Minimises 0.5 * sum Huber(Sampson(K^-T [t]x R K^-1; x1_i, x2_i)^2) over R in SO(3) (unit
 // quaternion manifold) and t on the unit sphere. Updates *pose in place; single-threaded and
 // silent.

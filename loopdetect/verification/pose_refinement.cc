@@ -9,43 +9,80 @@
 
 namespace loopdetect::internal {
 
+SampsonPoint::SampsonPoint(const CameraIntrinsics& K, const Eigen::Vector2d& p1, const Eigen::Vector2d& p2)
+    : inv_fx(1.0 / K.fx),
+      inv_fy(1.0 / K.fy),
+      x1((p1.x() - K.cx) / K.fx, (p1.y() - K.cy) / K.fy, 1.0),
+      x2((p2.x() - K.cx) / K.fx, (p2.y() - K.cy) / K.fy, 1.0) {}
+
+// With y = R x1 and m = x2 x t: e = x2^T [t]x R x1 = m . y, the epipolar line of x1 is
+// l2 = t x y and that of x2 is l1 = R^T m; r = e / sqrt(a^2 + b^2 + c^2 + d^2) with
+// (a, b) = l2_xy / (fx, fy) and (c, d) = l1_xy / (fx, fy). R = M(q) / |q|^2 with M quadratic in
+// q, so dr/dq follows from dr/dR by the chain rule (Ceres' QuaternionRotatePoint also accepts a
+// quaternion that is not of unit norm, and so does this).
+double SampsonResidual(const SampsonPoint& p, const double* q, const double* t_in, double* dr_dq, double* dr_dt) {
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  const double s = w * w + x * x + y * y + z * z;
+  Eigen::Matrix3d M;
+  M << w * w + x * x - y * y - z * z, 2.0 * (x * y - w * z), 2.0 * (w * y + x * z),  //
+      2.0 * (w * z + x * y), w * w - x * x + y * y - z * z, 2.0 * (y * z - w * x),    //
+      2.0 * (x * z - w * y), 2.0 * (w * x + y * z), w * w - x * x - y * y + z * z;
+  const Eigen::Matrix3d R = M / s;
+  const Eigen::Vector3d t(t_in[0], t_in[1], t_in[2]);
+  const Eigen::Vector3d ry = R * p.x1;
+  const Eigen::Vector3d m = p.x2.cross(t);
+  const Eigen::Vector3d line2 = t.cross(ry);
+  const Eigen::Vector3d line1 = R.transpose() * m;
+  const double e = m.dot(ry);
+  const double a = line2.x() * p.inv_fx, b = line2.y() * p.inv_fy, c = line1.x() * p.inv_fx, d = line1.y() * p.inv_fy;
+  // The denominator vanishes only if both epipolar lines degenerate (t = 0, impossible on S^2).
+  const double u = 1.0 / std::sqrt(a * a + b * b + c * c + d * d + 1e-300);
+  const double r = e * u;
+  if (dr_dq == nullptr && dr_dt == nullptr) return r;
+
+  // dr = u de - e u^3 (a da + b db + c dc + d dd).
+  const double k = e * u * u * u;
+  // d(a, b)/dR_ij = ([t]x)_{0|1, i} x1_j / (fx|fy); d(c, d)/dR_ij = m_i delta_{j, 0|1} / (fx|fy).
+  const Eigen::Vector3d v(b * p.inv_fy * t.z(), -a * p.inv_fx * t.z(), a * p.inv_fx * t.y() - b * p.inv_fy * t.x());
+  const Eigen::Vector3d cd(c * p.inv_fx, d * p.inv_fy, 0.0);
+  if (dr_dq != nullptr) {
+    const Eigen::Matrix3d G = m * (u * p.x1 - k * cd).transpose() - k * v * p.x1.transpose();  // dr/dR
+    Eigen::Matrix3d dM[4];
+    dM[0] << w, -z, y, z, w, -x, -y, x, w;
+    dM[1] << x, y, z, y, -x, -w, z, w, -x;
+    dM[2] << -y, x, w, x, y, z, -w, z, -y;
+    dM[3] << -z, -w, x, w, -z, y, x, y, z;
+    const double g_dot_r = (G.array() * R.array()).sum();
+    for (int i = 0; i < 4; ++i) dr_dq[i] = (2.0 * (G.array() * dM[i].array()).sum() - 2.0 * q[i] * g_dot_r) / s;
+  }
+  if (dr_dt != nullptr) {
+    // de/dt = y x x2; d l2_0/dt = (0, y_z, -y_y), d l2_1/dt = (-y_z, 0, y_x); d l1_k/dt = R_col_k x x2.
+    const Eigen::Vector3d dl2_0(0.0, ry.z(), -ry.y()), dl2_1(-ry.z(), 0.0, ry.x());
+    const Eigen::Vector3d g = u * ry.cross(p.x2) -
+                              k * (a * p.inv_fx * dl2_0 + b * p.inv_fy * dl2_1 + c * p.inv_fx * R.col(0).cross(p.x2) +
+                                   d * p.inv_fy * R.col(1).cross(p.x2));
+    dr_dt[0] = g.x();
+    dr_dt[1] = g.y();
+    dr_dt[2] = g.z();
+  }
+  return r;
+}
+
 namespace {
 
-// Sampson distance (pixels) of one correspondence to F = K^-T [t]x R K^-1, evaluated with
-// normalised coordinates x = K^-1 (u, v, 1): the numerator x2^T F u1 equals x2n^T E x1n and the
-// pixel-space epipolar lines are K^-T (E x1n) and K^-T (E^T x2n), whose first two components are
-// those of E x1n (resp. E^T x2n) divided by (fx, fy). E x1n = t x (R x1n) and
-// E^T x2n = R^T (x2n x t). Depends on t only up to scale, which the unit-sphere manifold removes.
-struct SampsonResidual {
-  SampsonResidual(const CameraIntrinsics& K, const Eigen::Vector2d& p1, const Eigen::Vector2d& p2)
-      : inv_fx(1.0 / K.fx),
-        inv_fy(1.0 / K.fy),
-        x1{(p1.x() - K.cx) / K.fx, (p1.y() - K.cy) / K.fy, 1.0},
-        x2{(p2.x() - K.cx) / K.fx, (p2.y() - K.cy) / K.fy, 1.0} {}
-
-  template <typename T>
-  bool operator()(const T* quaternion, const T* translation, T* residual) const {
-    using std::sqrt;
-    const T x1t[3] = {T(x1[0]), T(x1[1]), T(x1[2])};
-    const T x2t[3] = {T(x2[0]), T(x2[1]), T(x2[2])};
-    T r_x1[3];
-    ceres::QuaternionRotatePoint(quaternion, x1t, r_x1);  // R x1 (quaternion need not be unit)
-    T line2[3];                                            // E x1 = t x (R x1)
-    ceres::CrossProduct(translation, r_x1, line2);
-    T x2_cross_t[3];
-    ceres::CrossProduct(x2t, translation, x2_cross_t);
-    const T conjugate[4] = {quaternion[0], -quaternion[1], -quaternion[2], -quaternion[3]};
-    T line1[3];  // E^T x2 = R^T (x2 x t)
-    ceres::QuaternionRotatePoint(conjugate, x2_cross_t, line1);
-    const T e = x2t[0] * line2[0] + x2t[1] * line2[1] + x2t[2] * line2[2];
-    const T a = line2[0] * inv_fx, b = line2[1] * inv_fy, c = line1[0] * inv_fx, d = line1[1] * inv_fy;
-    // The denominator vanishes only if both epipolar lines degenerate (t = 0, impossible on S^2).
-    residual[0] = e / sqrt(a * a + b * b + c * c + d * d + T(1e-300));
-    return true;
+// One correspondence's Sampson residual with its analytic Jacobian (a third of the cost of
+// automatic differentiation with 7-dimensional jets, which dominated the verification time).
+class SampsonCost final : public ceres::SizedCostFunction<1, 4, 3> {
+ public:
+  explicit SampsonCost(const SampsonPoint& point) : point_(point) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    residuals[0] = SampsonResidual(point_, parameters[0], parameters[1], jacobians ? jacobians[0] : nullptr,
+                                   jacobians ? jacobians[1] : nullptr);
+    return std::isfinite(residuals[0]);
   }
 
-  double inv_fx, inv_fy;
-  double x1[3], x2[3];
+ private:
+  const SampsonPoint point_;
 };
 
 }  // namespace
@@ -64,9 +101,7 @@ PoseRefinementSummary RefinePose(const CameraIntrinsics& K, const std::vector<Ei
   ceres::Problem problem(problem_options);
   ceres::HuberLoss loss(options.loss_scale_px);
   for (std::size_t i = 0; i < points1.size(); ++i) {
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SampsonResidual, 1, 4, 3>(
-                                 new SampsonResidual(K, points1[i], points2[i])),
-                             &loss, quaternion, translation);
+    problem.AddResidualBlock(new SampsonCost(SampsonPoint(K, points1[i], points2[i])), &loss, quaternion, translation);
   }
   problem.SetManifold(quaternion, new ceres::QuaternionManifold());
   problem.SetManifold(translation, new ceres::SphereManifold<3>());
