@@ -37,6 +37,7 @@ verification:
   ransac_threshold_px: 2.0
   min_inliers: 30            # DLoopDetector: 12
   seed: 0
+  num_threads: 2              # pose work of one verification on 2 threads (same results for any value)
 ground_truth:
   radius_m: 4.0
   min_gap_s: 10.0

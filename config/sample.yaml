@@ -24,6 +24,7 @@ detector:
   max_inlier_flow_px: 40            # reject matches whose inliers moved > 40 px (views far apart)
 verification:
   min_inliers: 25                   # DLoopDetector: 12
+  num_threads: 2              # pose work of one verification on 2 threads (same results for any value)
 ground_truth:
   radius_m: 4.0
   min_gap_s: 10.0

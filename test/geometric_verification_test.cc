@@ -254,6 +254,35 @@ TEST(GeometricVerification, ResultsDoNotDependOnOtherThreads) {
   }
 }
 
+TEST(GeometricVerification, ThreadsInsideOneVerificationDoNotChangeItsResult) {
+  const EurocFixture& e = Euroc();
+  const Features undistorted0 = e.Undistorted(0), undistorted1 = e.Undistorted(1);
+  for (const int ransacs : {3, 8}) {
+    for (std::uint64_t seed = 0; seed < 6; ++seed) {
+      GeometricVerificationOptions options;
+      options.pose_essential_ransacs = ransacs;
+      options.seed = seed;
+      const GeometricVerificationResult reference = GeometricVerifier(options).Verify(
+          undistorted0, e.direct_index[0], undistorted1, e.direct_index[1], e.intrinsics);
+      ASSERT_TRUE(reference.has_pose);
+      for (const int threads : {0, 2, 3}) {
+        options.num_threads = threads;
+        const GeometricVerificationResult r = GeometricVerifier(options).Verify(
+            undistorted0, e.direct_index[0], undistorted1, e.direct_index[1], e.intrinsics);
+        const std::string where = "ransacs " + std::to_string(ransacs) + " seed " + std::to_string(seed) +
+                                  " threads " + std::to_string(threads);
+        EXPECT_EQ(r.inliers, reference.inliers) << where;
+        EXPECT_EQ(r.rotation, reference.rotation) << where;
+        EXPECT_EQ(r.translation, reference.translation) << where;
+        EXPECT_EQ(r.pose_initial_cost, reference.pose_initial_cost) << where;
+        EXPECT_EQ(r.pose_final_cost, reference.pose_final_cost) << where;
+        EXPECT_EQ(r.pose_iterations, reference.pose_iterations) << where;
+        EXPECT_EQ(r.pose_num_cheiral, reference.pose_num_cheiral) << where;
+      }
+    }
+  }
+}
+
 // Ground-truth relative pose of the revisit: query = img_0 (later), match = img_1 (98 s
 // earlier); X_match = R X_query + t.
 std::pair<Eigen::Matrix3d, Eigen::Vector3d> GroundTruthRevisitPose() {
@@ -693,6 +722,7 @@ TEST(GeometricVerification, OptionsCheckListsEveryBadField) {
   options.pose_essential_ransacs = -1;
   options.ceres_max_iterations = -1;
   options.pose_loss_scale_px = 0.0;
+  options.num_threads = -1;
   try {
     options.Check();
     FAIL() << "expected InvalidArgumentError";
@@ -700,7 +730,7 @@ TEST(GeometricVerification, OptionsCheckListsEveryBadField) {
     const std::string message = error.what();
     for (const char* field : {"max_hamming", "ratio", "ransac_threshold_px", "ransac_confidence",
                               "ransac_max_iterations", "min_inliers", "min_inlier_ratio", "pose_essential_ransacs",
-                              "ceres_max_iterations", "pose_loss_scale_px"})
+                              "ceres_max_iterations", "pose_loss_scale_px", "num_threads"})
       EXPECT_NE(message.find(field), std::string::npos) << field << " missing from: " << message;
   }
   EXPECT_THROW(GeometricVerifier{options}, InvalidArgumentError);

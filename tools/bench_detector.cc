@@ -79,6 +79,11 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   bool identical = sequential.size() == pipelined.size();
   for (std::size_t i = 0; identical && i < sequential.size(); ++i)
     identical = sequential[i].status == pipelined[i].status && sequential[i].match == pipelined[i].match;
+  // What the pipeline could reach at best: each frame costs the slower of its extraction
+  // (decoding included) and its detector work, from the sequential run's per-frame times.
+  double pipelined_bound_ms = 0.0;
+  for (const DetectionResult& r : sequential)
+    pipelined_bound_ms += std::max(r.times.features_ms, r.times.total_ms - r.times.features_ms);
   std::vector<double> stage[5];
   for (const DetectionResult& r : pipelined) {
     stage[0].push_back(r.times.transform_ms);
@@ -109,6 +114,8 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   std::printf("  wall per frame, sequential       %8.3f   = %.2fx ORB alone\n", sequential_ms / dataset.size(), sequential_ms / orb_wall_ms);
   std::printf("  wall per frame, pipelined        %8.3f   = %.2fx ORB alone  (decisions %s)\n", pipelined_ms / dataset.size(),
               pipelined_ms / orb_wall_ms, identical ? "identical" : "DIFFER");
+  std::printf("  pipelined bound (per frame the slower of extraction and detector)  %.2fx ORB alone\n",
+              pipelined_bound_ms / orb_wall_ms);
   std::printf("\nquery time vs database size (median of %d queries, ms)\n", args.queries);
   std::printf("  %8s %12s %14s %10s %12s\n", "frames", "postings", "inverted idx", "brute", "ratio");
   std::size_t next = 0;

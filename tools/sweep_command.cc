@@ -164,10 +164,15 @@ int RunSweep(const SweepArgs& args) {
   std::vector<std::vector<DetectionResult>> results(configs.size());
   ProgressBar bar("sweep", configs.size() * dataset.size());
   std::atomic<std::size_t> frames_done{0};
-  internal::ParallelForChunks(configs.size(), internal::ResolveThreads(args.threads), 1, [&](std::size_t begin, std::size_t end) {
+  const int setting_threads = internal::ResolveThreads(args.threads);
+  internal::ParallelForChunks(configs.size(), setting_threads, 1, [&](std::size_t begin, std::size_t end) {
     for (std::size_t s = begin; s < end; ++s) {
       const RunConfig& c = configs[s];
-      LoopDetector detector(vocabulary, c.detector, c.features, dataset.intrinsics());
+      LoopDetectorOptions options = c.detector;
+      // Settings side by side already fill the cores; threads inside a verification would only
+      // compete with them (the result is the same either way).
+      if (setting_threads > 1 && configs.size() > 1) options.verification.num_threads = 1;
+      LoopDetector detector(vocabulary, options, c.features, dataset.intrinsics());
       detector.UseReplayCache(replay);
       for (std::size_t i = 0; i < dataset.size(); ++i) {
         RecordResult(detector, detector.Process((*features)[i], dataset.frame(i).timestamp_s), &results[s]);

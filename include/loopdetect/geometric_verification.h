@@ -80,6 +80,13 @@ struct GeometricVerificationOptions {
   // Scale of the Huber loss on the Sampson residual in the pose refinement, pixels (> 0):
   // residuals below it are weighted quadratically, above it linearly.
   double pose_loss_scale_px = 1.0;
+  // Threads of one Verify call for its pose (>= 0; 0 = one per core): the five-point RANSAC runs,
+  // then the refinements of the starts, run side by side. Results do not depend on it (every
+  // run and start is seeded and kept in its slot). Worth it when Verify is on the critical path
+  // and a core is idle, e.g. a detector whose frames are extracted on another thread waits for
+  // its verification in a loop segment; 1 spawns no thread. Threads are started per call
+  // (~0.05 ms against 1-4 ms of pose work), not pooled.
+  int num_threads = 1;
 
   // Throws InvalidArgumentError listing every out-of-range field.
   void Check() const;

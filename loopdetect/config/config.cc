@@ -249,6 +249,7 @@ std::vector<Binding> MakeBindings() {
   vbool("estimate_pose", &GeometricVerificationOptions::estimate_pose);
   vint("ceres_max_iterations", &GeometricVerificationOptions::ceres_max_iterations);
   vreal("pose_loss_scale_px", &GeometricVerificationOptions::pose_loss_scale_px);
+  vint("num_threads", &GeometricVerificationOptions::num_threads);
   // ground truth
   b.push_back(BindNumber("ground_truth.radius_m", &RunConfig::ground_truth, &G::radius_m));
   b.push_back(BindNumber("ground_truth.min_gap_s", &RunConfig::ground_truth, &G::min_gap_s));

@@ -430,6 +430,7 @@ void LoopDetector::Impl::CachedTransform(const Features& features, BowVector* bo
   if (frame == cached.size()) cached.push_back({hash, *bow, *fv});
 }
 
+// Every option that can change a verification's result (num_threads cannot).
 std::string VerificationKey(const GeometricVerificationOptions& o) {
   char buffer[512];
   std::snprintf(buffer, sizeof(buffer), "%d|%d|%.17g|%d|%.17g|%.17g|%d|%llu|%d|%.17g|%d|%d|%.17g|%d", static_cast<int>(o.method),

@@ -8,6 +8,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
+#include "loopdetect/core/parallel.h"
 #include "loopdetect/core/random.h"
 
 namespace loopdetect::internal {
@@ -190,12 +191,40 @@ RelativePose PoseFromEssential(const Eigen::Matrix3d& E, const std::vector<Eigen
   return pose;
 }
 
+// One seeded five-point USAC run on the correspondences (restart-th derived seed) and its
+// decomposition; not found when RANSAC finds no E or no decomposition has 5 points in front.
+RelativePose PoseFromFivePointRansac(const cv::Mat& p1, const cv::Mat& p2, const cv::Mat& k_mat,
+                                     const std::vector<Eigen::Vector3d>& x1, const std::vector<Eigen::Vector3d>& x2,
+                                     const FundamentalRansacOptions& ransac, int restart) {
+  cv::UsacParams params;
+  params.confidence = ransac.confidence;
+  params.isParallel = false;
+  params.maxIterations = ransac.max_iterations;
+  params.randomGeneratorState = static_cast<int>(DeriveSeed(ransac.seed, 0x45 + restart) >> 33);
+  params.sampler = cv::SAMPLING_UNIFORM;
+  params.score = cv::SCORE_METHOD_MSAC;
+  params.loMethod = cv::LOCAL_OPTIM_INNER_LO;
+  params.neighborsSearch = cv::NEIGH_GRID;
+  params.threshold = ransac.threshold_px;
+  cv::Mat E;
+  try {
+    cv::Mat mask;
+    E = cv::findEssentialMat(p1, p2, k_mat, k_mat, cv::noArray(), cv::noArray(), mask, params);
+  } catch (const cv::Exception&) {
+    return RelativePose{};
+  }
+  // Some solvers return several stacked 3x3 solutions; USAC returns the best one only.
+  if (E.rows != 3 || E.cols != 3) return RelativePose{};
+  return PoseFromEssential(ToEigen3x3(E), x1, x2);
+}
+
 }  // namespace
 
 std::vector<RelativePose> InitialPoses(const Eigen::Matrix3d& F, const CameraIntrinsics& K,
                                        const std::vector<Eigen::Vector2d>& points1,
                                        const std::vector<Eigen::Vector2d>& points2,
-                                       const FundamentalRansacOptions& ransac, int num_essential_ransacs) {
+                                       const FundamentalRansacOptions& ransac, int num_essential_ransacs,
+                                       int num_threads) {
   std::vector<RelativePose> poses;
   if (points1.size() < 5 || points1.size() != points2.size()) return poses;
   const Eigen::Matrix3d k = CameraMatrix(K);
@@ -208,30 +237,13 @@ std::vector<RelativePose> InitialPoses(const Eigen::Matrix3d& F, const CameraInt
   // Several runs with derived seeds: on weak geometry (small parallax) a single run's E can be
   // off by > 10 degrees and lead the refinement into a local minimum.
   const cv::Mat k_mat = ToMat(k), p1 = ToMat(points1), p2 = ToMat(points2);
-  for (int restart = 0; restart < num_essential_ransacs; ++restart) {
-    cv::UsacParams params;
-    params.confidence = ransac.confidence;
-    params.isParallel = false;
-    params.maxIterations = ransac.max_iterations;
-    params.randomGeneratorState = static_cast<int>(DeriveSeed(ransac.seed, 0x45 + restart) >> 33);
-    params.sampler = cv::SAMPLING_UNIFORM;
-    params.score = cv::SCORE_METHOD_MSAC;
-    params.loMethod = cv::LOCAL_OPTIM_INNER_LO;
-    params.neighborsSearch = cv::NEIGH_GRID;
-    params.threshold = ransac.threshold_px;
-    cv::Mat E;
-    try {
-      cv::Mat mask;
-      E = cv::findEssentialMat(p1, p2, k_mat, k_mat, cv::noArray(), cv::noArray(), mask, params);
-    } catch (const cv::Exception&) {
-      E.release();
-    }
-    // Some solvers return several stacked 3x3 solutions; USAC returns the best one only.
-    if (E.rows == 3 && E.cols == 3) {
-      RelativePose from_e = PoseFromEssential(ToEigen3x3(E), x1, x2);
-      if (from_e.found) poses.push_back(from_e);
-    }
-  }
+  std::vector<RelativePose> from_e(static_cast<std::size_t>(std::max(0, num_essential_ransacs)));
+  ParallelForChunks(from_e.size(), num_threads, 1, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t restart = begin; restart < end; ++restart)
+      from_e[restart] = PoseFromFivePointRansac(p1, p2, k_mat, x1, x2, ransac, static_cast<int>(restart));
+  });
+  for (const RelativePose& p : from_e)
+    if (p.found) poses.push_back(p);
 
   // Drop near-duplicates (they refine to the same minimum): rotations within 0.5 degrees and
   // translations within 1 degree up to sign. The first of a group is kept.

@@ -48,11 +48,13 @@ struct RelativePose {
 // derived from ransac.seed) on the same correspondences; near-duplicates removed. E = K^T F K
 // alone is a poor start: F is estimated without the calibrated constraint and projecting it onto
 // the essential manifold can move t by tens of degrees, after which the refinement can stall in
-// a local minimum.
+// a local minimum. The RANSAC runs go on up to num_threads threads; the result does not depend on
+// how many.
 std::vector<RelativePose> InitialPoses(const Eigen::Matrix3d& F, const CameraIntrinsics& K,
                                        const std::vector<Eigen::Vector2d>& points1,
                                        const std::vector<Eigen::Vector2d>& points2,
-                                       const FundamentalRansacOptions& ransac, int num_essential_ransacs);
+                                       const FundamentalRansacOptions& ransac, int num_essential_ransacs,
+                                       int num_threads = 1);
 
 // Replaces *pose by the decomposition of [t]x R that puts the most correspondences in front of
 // both cameras (fixes the sign of t and the twisted pair); false (pose unchanged) when fewer than

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 
+#include "loopdetect/core/parallel.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/verification/epipolar.h"
 #include "loopdetect/verification/matching.h"
@@ -58,6 +59,7 @@ void GeometricVerificationOptions::Check() const {
     errors += " ceres_max_iterations must be >= 0 (got " + std::to_string(ceres_max_iterations) + ");";
   if (pose_essential_ransacs < 0 || pose_essential_ransacs > 64)
     errors += " pose_essential_ransacs must be in 0..64 (got " + std::to_string(pose_essential_ransacs) + ");";
+  if (num_threads < 0) errors += " num_threads must be >= 0 (got " + std::to_string(num_threads) + ");";
   if (!(pose_loss_scale_px > 0.0) || !std::isfinite(pose_loss_scale_px))
     errors += " pose_loss_scale_px must be > 0 pixels (got " + std::to_string(pose_loss_scale_px) + ");";
   if (!errors.empty()) throw InvalidArgumentError("invalid geometric verification options:" + errors);
@@ -150,22 +152,24 @@ GeometricVerificationResult GeometricVerifier::Verify(const Features& query, con
 
   if (!intrinsics || !options_.estimate_pose) return result;
   // Refine every starting pose and keep the lowest final cost (the first on ties).
-  const std::vector<internal::RelativePose> starts =
-      internal::InitialPoses(fundamental.F, *intrinsics, inliers1, inliers2, ransac, options_.pose_essential_ransacs);
+  const int threads = internal::ResolveThreads(options_.num_threads);
+  const std::vector<internal::RelativePose> starts = internal::InitialPoses(
+      fundamental.F, *intrinsics, inliers1, inliers2, ransac, options_.pose_essential_ransacs, threads);
   if (starts.empty()) return result;
   internal::PoseRefinementOptions refinement;
   refinement.max_iterations = options_.ceres_max_iterations;
   refinement.loss_scale_px = options_.pose_loss_scale_px;
-  internal::RelativePose pose;
-  internal::PoseRefinementSummary summary;
-  for (const internal::RelativePose& start : starts) {
-    internal::RelativePose refined = start;
-    const internal::PoseRefinementSummary s = internal::RefinePose(*intrinsics, inliers1, inliers2, refinement, &refined);
-    if (!pose.found || s.final_cost < summary.final_cost) {
-      pose = refined;
-      summary = s;
-    }
-  }
+  std::vector<internal::RelativePose> refined(starts);
+  std::vector<internal::PoseRefinementSummary> summaries(starts.size());
+  internal::ParallelForChunks(starts.size(), threads, 1, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i)
+      summaries[i] = internal::RefinePose(*intrinsics, inliers1, inliers2, refinement, &refined[i]);
+  });
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < starts.size(); ++i)
+    if (summaries[i].final_cost < summaries[best].final_cost) best = i;
+  internal::RelativePose pose = refined[best];
+  const internal::PoseRefinementSummary summary = summaries[best];
   if (!internal::DisambiguatePose(*intrinsics, inliers1, inliers2, &pose)) return result;
 
   result.has_pose = true;
