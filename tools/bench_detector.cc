@@ -38,6 +38,19 @@ double ReplayWallMs(const RunConfig& config, const Dataset& dataset, const std::
   return MillisecondsSince(start);
 }
 
+// Wall time of decoding and extracting every frame on one thread.
+double ExtractionWallMs(const RunConfig& config, const Dataset& dataset) {
+  const FeatureExtractor extractor(config.features);
+  ProgressBar bar("decode + orb", dataset.size());
+  const auto start = SteadyClock::now();
+  for (std::size_t i = 0; i < dataset.size(); ++i) {
+    extractor.Extract(dataset.LoadImage(i));
+    bar.Update(i + 1);
+  }
+  bar.Finish();
+  return MillisecondsSince(start);
+}
+
 }  // namespace
 
 int RunDetectorBench(const DetectorBenchArgs& args) {
@@ -65,17 +78,15 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
     }
     bar.Finish();
   }
-  const auto orb_wall_start = SteadyClock::now();
-  {
-    const FeatureExtractor extractor(config.features);
-    for (std::size_t i = 0; i < dataset.size(); ++i) extractor.Extract(dataset.LoadImage(i));
-  }
-  const double orb_wall_ms = MillisecondsSince(orb_wall_start);
-
-  // 2. The whole pipeline, sequential and pipelined (must decide identically).
+  // 2. The whole pipeline, sequential and pipelined (must decide identically), between two
+  // timings of decoding + ORB alone: their mean is the baseline, which absorbs a machine whose
+  // speed drifts during the run (seen here: up to 1.3x between minutes).
+  const double orb_wall_before_ms = ExtractionWallMs(config, dataset);
   std::vector<DetectionResult> sequential, pipelined;
   const double sequential_ms = ReplayWallMs(config, dataset, vocabulary, false, &sequential);
   const double pipelined_ms = ReplayWallMs(config, dataset, vocabulary, true, &pipelined);
+  const double orb_wall_after_ms = ExtractionWallMs(config, dataset);
+  const double orb_wall_ms = 0.5 * (orb_wall_before_ms + orb_wall_after_ms);
   bool identical = sequential.size() == pipelined.size();
   for (std::size_t i = 0; identical && i < sequential.size(); ++i)
     identical = sequential[i].status == pipelined[i].status && sequential[i].match == pipelined[i].match;
@@ -100,8 +111,8 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
     vocabulary->Transform(features[i].descriptors, config.detector.direct_index_levels_up, &bows[i], &fvs[i]);
   Database database(vocabulary, config.detector.direct_index_levels_up);
   std::printf("\nper-frame cost over %zu frames (median ms)\n", dataset.size());
-  std::printf("  ORB extraction alone             %8.3f   (wall %.1f ms/frame)\n", UpperMedian(orb_ms),
-              orb_wall_ms / dataset.size());
+  std::printf("  ORB extraction alone             %8.3f   (decoding + ORB: wall %.1f ms/frame before the replays, %.1f after)\n",
+              UpperMedian(orb_ms), orb_wall_before_ms / dataset.size(), orb_wall_after_ms / dataset.size());
   std::printf("  transform                        %8.3f\n", UpperMedian(stage[0]));
   std::printf("  query                            %8.3f\n", UpperMedian(stage[1]));
   std::printf("  islands + temporal               %8.3f\n", UpperMedian(stage[2]));
@@ -114,7 +125,7 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   std::printf("  wall per frame, sequential       %8.3f   = %.2fx ORB alone\n", sequential_ms / dataset.size(), sequential_ms / orb_wall_ms);
   std::printf("  wall per frame, pipelined        %8.3f   = %.2fx ORB alone  (decisions %s)\n", pipelined_ms / dataset.size(),
               pipelined_ms / orb_wall_ms, identical ? "identical" : "DIFFER");
-  std::printf("  pipelined bound (per frame the slower of extraction and detector)  %.2fx ORB alone\n",
+  std::printf("  pipeline without a queue (per frame the slower of extraction and detector, sequential times) %.2fx ORB alone\n",
               pipelined_bound_ms / orb_wall_ms);
   std::printf("\nquery time vs database size (median of %d queries, ms)\n", args.queries);
   std::printf("  %8s %12s %14s %10s %12s\n", "frames", "postings", "inverted idx", "brute", "ratio");

@@ -19,7 +19,7 @@
 #include "loopdetect/errors.h"
 
 namespace loopdetect {
-namespace {
+namespace internal {
 
 // Median image distance between the two keypoints of each inlier, pixels: close to 0 when the
 // two views were taken from nearly the same pose, growing with the distance between them.
@@ -45,7 +45,7 @@ double MedianInlierFlow(const GeometricVerificationResult& v, const Features& qu
   return flow[flow.size() / 2];
 }
 
-}  // namespace
+}  // namespace internal
 
 const char* ToString(DetectionStatus status) {
   switch (status) {
@@ -177,7 +177,7 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
     const bool with_pose = options.candidate_selection == CandidateSelection::kLeastFlow && intrinsics;
     GeometricVerificationResult v = VerifyAgainst(features, fv, c.frame, with_pose ? PoseMode::kFull : PoseMode::kNone);
     ++r->candidates_verified;
-    const double flow = MedianInlierFlow(v, features, frame_features[c.frame], intrinsics);
+    const double flow = internal::MedianInlierFlow(v, features, frame_features[c.frame], intrinsics);
     bool better = !have_best || (v.verified && !r->verification.verified);
     if (have_best && v.verified == r->verification.verified) {
       better = options.candidate_selection == CandidateSelection::kMostInliers
@@ -228,147 +228,6 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
   } else {
     r->status = DetectionStatus::kFailedGeometry;
   }
-}
-
-namespace {
-
-// The cosine between the query camera's optical axis and the direction to the old camera.
-double OldCameraForward(const GeometricVerificationResult& v) { return -(v.rotation.transpose() * v.translation).z(); }
-
-}  // namespace
-
-int LoopDetector::Impl::WalkSide(const GeometricVerificationResult& v) const {
-  if (!v.has_pose) return 0;
-  const double cz = OldCameraForward(v);
-  return cz < -options.pose_walk_cos ? 1 : (cz > options.pose_walk_cos ? -1 : 0);
-}
-
-bool LoopDetector::Impl::ReadsNoSide(const GeometricVerificationResult& v) const {
-  if (!options.pose_walk_confirm_side) return false;
-  // No pose, or one that puts the old camera more than 30 degrees above or below the query (both
-  // ride on the road): noise, not a side.
-  return !v.has_pose || std::abs((v.rotation.transpose() * v.translation).y()) > 0.5;
-}
-
-bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const {
-  const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
-  // The old frame at `frame` verified with the walk's options, or nothing (out of range, failed).
-  auto verify_walk_frame = [&](std::int64_t frame) -> std::optional<GeometricVerificationResult> {
-    if (frame < 0 || frame > last) return std::nullopt;
-    GeometricVerificationResult v = VerifyAgainst(features, fv, static_cast<FrameId>(frame), PoseMode::kWalkStep);
-    ++r->candidates_verified;
-    if (!v.verified) return std::nullopt;
-    return v;
-  };
-  // A reading is wrong when the next old frame in its direction still reads the side before it.
-  auto still_reads = [&](const std::optional<GeometricVerificationResult>& neighbour, int side) {
-    return neighbour && !ReadsNoSide(*neighbour) && WalkSide(*neighbour) == side;
-  };
-  // The walk goes from `frame` in direction `step`: +1 while the old camera is behind the query,
-  // -1 while it is ahead, 0 for no walk (beside).
-  int step = WalkSide(r->verification);
-  std::int64_t frame = r->candidate;
-  GeometricVerificationResult v;
-  int frame_inliers = r->verification.num_inliers;
-  if (step == 0 && options.pose_walk_confirm_side) {
-    // "Beside" is also what a wrong pose reads (see pose_walk_confirm_side): when the next old
-    // frame is still behind (or the previous one already ahead), walk from there.
-    for (const int direction : {1, -1}) {
-      auto neighbour = verify_walk_frame(frame + direction);
-      if (still_reads(neighbour, direction)) {
-        step = direction;
-        frame += direction;
-        frame_inliers = neighbour->num_inliers;
-        v = std::move(*neighbour);
-        break;
-      }
-    }
-  }
-  if (step != 0) {
-    bool crossed = false;
-    // The last frame still on the starting side: at the crossing, the old camera passed the query
-    // between it and `frame`; the one with more inliers is kept (frames may be metres apart).
-    std::int64_t before = frame;
-    int before_inliers = frame_inliers;
-    int steps = 0;  // old frames verified along the path
-    // The frame after the crossing, verified to confirm it (nothing if it failed verification).
-    std::optional<GeometricVerificationResult> past_crossing;
-    bool past_crossing_checked = false;
-    for (; steps < options.pose_walk_steps && !crossed; ++steps) {
-      auto next = verify_walk_frame(frame + step);
-      if (!next) break;
-      crossed = WalkSide(*next) != step && !ReadsNoSide(*next);
-      if (crossed && options.pose_walk_confirm_side) {
-        auto after = verify_walk_frame(frame + 2 * step);
-        ++steps;
-        if (still_reads(after, step)) {  // a wrong pose: the old camera is still on this side
-          crossed = false;
-          frame += step;
-          next = std::move(after);
-        } else {
-          past_crossing = std::move(after);
-          past_crossing_checked = true;
-        }
-      }
-      if (!crossed) {
-        before = frame + step;
-        before_inliers = next->num_inliers;
-      }
-      frame += step;
-      v = std::move(*next);
-    }
-    if (!crossed && options.pose_walk_reject) return false;
-    const int start_inliers = r->verification.num_inliers;
-    bool refined = false;
-    if (crossed && options.pose_walk_refine_crossing && WalkSide(v) == 0) {
-      // On through the frames that read "beside": the old camera passes the query where it is
-      // straight to the side.
-      double best = std::abs(OldCameraForward(v));
-      for (std::int64_t f = frame;;) {
-        std::optional<GeometricVerificationResult> next;
-        if (past_crossing_checked) {
-          next = std::move(past_crossing);
-          past_crossing_checked = false;
-        } else if (steps < options.pose_walk_steps) {
-          next = verify_walk_frame(f + step);
-          ++steps;
-        }
-        if (!next) break;
-        f += step;
-        if (!next->has_pose || ReadsNoSide(*next)) continue;
-        if (WalkSide(*next) != 0) break;
-        const double off_side = std::abs(OldCameraForward(*next));
-        if (off_side < best) {
-          best = off_side;
-          frame = f;
-          v = std::move(*next);
-          refined = true;
-        }
-      }
-    }
-    if (crossed) {
-      // The frame before the crossing may be the better view (frames may be metres apart).
-      if (!refined && before_inliers > v.num_inliers) frame = before;
-    } else {
-      frame = r->candidate;  // not rejected: keep the first match
-    }
-    if (frame != r->candidate) {
-      r->candidate = frame;
-      // A cheaper walk pose only had to tell sides: the match gets the full pose.
-      const bool walk_pose_is_full =
-          walk_verifier.options().pose_essential_ransacs == verifier.options().pose_essential_ransacs;
-      r->verification = walk_pose_is_full && frame != before
-                            ? std::move(v)
-                            : VerifyAgainst(features, fv, static_cast<FrameId>(frame), PoseMode::kFull);
-      r->score = database.vocabulary().Score(bow, database.bow(static_cast<FrameId>(frame)));
-      r->nss = r->expected_score > 0 ? r->score / r->expected_score : r->score;
-    }
-    // Nearer the query the view should get better, not worse: losing most inliers on the way
-    // means the old path turns away from the query's.
-    if (r->verification.num_inliers < options.pose_walk_min_inlier_fraction * start_inliers) return false;
-  }
-  r->inlier_flow_px = MedianInlierFlow(r->verification, features, frame_features[static_cast<FrameId>(r->candidate)], intrinsics);
-  return options.pose_walk_max_flow_px <= 0 || r->inlier_flow_px <= options.pose_walk_max_flow_px;
 }
 
 GeometricVerificationResult LoopDetector::Impl::VerifyAgainst(const Features& features, const FeatureVector& fv,

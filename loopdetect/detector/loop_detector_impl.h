@@ -18,6 +18,13 @@ inline GeometricVerificationOptions WalkVerificationOptions(const LoopDetectorOp
   return walk;
 }
 
+namespace internal {
+// Median image distance between the two keypoints of each inlier of `v`, pixels (-1 without
+// inliers); with a pose and intrinsics, after removing the rotation.
+double MedianInlierFlow(const GeometricVerificationResult& v, const Features& query, const Features& match,
+                        const std::optional<CameraIntrinsics>& intrinsics);
+}  // namespace internal
+
 // What a verification estimates besides the fundamental matrix.
 enum class PoseMode {
   kNone,      // no pose
@@ -48,8 +55,6 @@ struct LoopDetector::Impl {
   void VerifyIsland(const Island& island, const BowVector& bow, const FeatureVector& fv, const Features& features, double factor,
                     DetectionResult* r);
 
-  // The pose walk (LoopDetectorOptions::pose_walk_steps) from the verified candidate r->candidate,
-  // whose verification (with pose) is r->verification. Returns false when the loop is rejected.
   // Verification of the frame being processed against an earlier one, through the replay cache
   // when one is set.
   GeometricVerificationResult VerifyAgainst(const Features& features, const FeatureVector& fv, FrameId candidate,
@@ -59,8 +64,13 @@ struct LoopDetector::Impl {
 
   // +1: the old camera of `v` is behind the query camera, -1: ahead, 0: neither (beside, or no pose).
   int WalkSide(const GeometricVerificationResult& v) const;
+  // True when `v` tells no side (pose_walk_confirm_side: no pose, or implausible).
   bool ReadsNoSide(const GeometricVerificationResult& v) const;
+  // The pose walk (LoopDetectorOptions::pose_walk_steps, detector/pose_walk.cc) from the verified
+  // candidate r->candidate, whose verification (with pose) is r->verification; moves the match to
+  // the old frame that passed the query. Returns false when the loop is rejected.
   bool PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const;
+  class PoseWalker;
 
   LoopDetectorOptions options;
   FeatureExtractor extractor;
