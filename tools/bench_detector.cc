@@ -80,7 +80,7 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   }
   // 2. The whole pipeline, sequential and pipelined (must decide identically), between two
   // timings of decoding + ORB alone: their mean is the baseline, which absorbs a machine whose
-  // speed drifts during the run (seen here: up to 1.3x between minutes).
+  // speed drifts during the run (seen here: up to 1.1x between the two).
   const double orb_wall_before_ms = ExtractionWallMs(config, dataset);
   std::vector<DetectionResult> sequential, pipelined;
   const double sequential_ms = ReplayWallMs(config, dataset, vocabulary, false, &sequential);
@@ -90,11 +90,20 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   bool identical = sequential.size() == pipelined.size();
   for (std::size_t i = 0; identical && i < sequential.size(); ++i)
     identical = sequential[i].status == pipelined[i].status && sequential[i].match == pipelined[i].match;
-  // What the pipeline could reach at best: each frame costs the slower of its extraction
-  // (decoding included) and its detector work, from the sequential run's per-frame times.
-  double pipelined_bound_ms = 0.0;
-  for (const DetectionResult& r : sequential)
-    pipelined_bound_ms += std::max(r.times.features_ms, r.times.total_ms - r.times.features_ms);
+  // Two estimates from the sequential run's per-frame times, to tell where the pipelined time
+  // goes: in lockstep (extraction of frame t + 1 beside the detector's work on frame t, neither
+  // runs ahead) each step costs the slower of the two; with an unbounded queue the run costs the
+  // larger of the two sums. Both are optimistic by whatever the two threads take from each other
+  // (cache, memory bandwidth, the verification's own threads).
+  double extraction_sum_ms = 0.0, detector_sum_ms = 0.0, lockstep_ms = 0.0;
+  for (std::size_t i = 0; i < sequential.size(); ++i) {
+    const double detector_ms = sequential[i].times.total_ms - sequential[i].times.features_ms;
+    const double next_extraction_ms = i + 1 < sequential.size() ? sequential[i + 1].times.features_ms : 0.0;
+    extraction_sum_ms += sequential[i].times.features_ms;
+    detector_sum_ms += detector_ms;
+    lockstep_ms += std::max(detector_ms, next_extraction_ms);
+  }
+  if (!sequential.empty()) lockstep_ms += sequential[0].times.features_ms;
   std::vector<double> stage[5];
   for (const DetectionResult& r : pipelined) {
     stage[0].push_back(r.times.transform_ms);
@@ -125,8 +134,8 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   std::printf("  wall per frame, sequential       %8.3f   = %.2fx ORB alone\n", sequential_ms / dataset.size(), sequential_ms / orb_wall_ms);
   std::printf("  wall per frame, pipelined        %8.3f   = %.2fx ORB alone  (decisions %s)\n", pipelined_ms / dataset.size(),
               pipelined_ms / orb_wall_ms, identical ? "identical" : "DIFFER");
-  std::printf("  pipeline without a queue (per frame the slower of extraction and detector, sequential times) %.2fx ORB alone\n",
-              pipelined_bound_ms / orb_wall_ms);
+  std::printf("  estimates from the sequential times: lockstep %.2fx, unbounded queue %.2fx ORB alone\n",
+              lockstep_ms / orb_wall_ms, std::max(extraction_sum_ms, detector_sum_ms) / orb_wall_ms);
   std::printf("\nquery time vs database size (median of %d queries, ms)\n", args.queries);
   std::printf("  %8s %12s %14s %10s %12s\n", "frames", "postings", "inverted idx", "brute", "ratio");
   std::size_t next = 0;

@@ -60,8 +60,9 @@ if [ -z "$only" ] || [ "$only" = thread ]; then
     -DLOOPDETECT_BUILD_TOOLS=OFF
   quiet build-tsan/build.log cmake --build build-tsan -j2 --target loopdetect_thread_tests
   # The tests where threads share a detector, a verifier or a dataset; the rest are
-  # single-threaded (or only use threads inside one call whose results the tests compare).
-  filter="${TSAN_FILTER:-LoopDetector.ResultsCanBeReadFromAnotherThreadWhileFramesAreAdded:LoopDetectorThreads.*:GeometricVerification.ResultsDoNotDependOnOtherThreads:VocabularyTraining.ResultDoesNotDependOnTheThreadCount}"
+  # single-threaded (or only use threads inside one call whose results the tests compare; the
+  # verification's own threads are covered by ThreadsInsideOneVerification...).
+  filter="${TSAN_FILTER:-LoopDetector.ResultsCanBeReadFromAnotherThreadWhileFramesAreAdded:LoopDetectorThreads.*:GeometricVerification.ResultsDoNotDependOnOtherThreads:GeometricVerification.ThreadsInsideOneVerificationDoNotChangeItsResult:VocabularyTraining.ResultDoesNotDependOnTheThreadCount}"
   step "TSan: $filter (built in $(($(date +%s) - start)) s)"
   build-tsan/loopdetect_thread_tests --gtest_filter="$filter" || failed+=("TSan thread tests")
   step "TSan done ($(($(date +%s) - start)) s)"

@@ -2,6 +2,7 @@
 // bags of words and database queries do not depend on the decision thresholds: they are computed
 // once (features and vocabulary also cached on disk with --cache) and shared, as are geometric
 // verifications per (query, candidate) pair, so a 12-value sweep costs little more than one run.
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -165,13 +166,15 @@ int RunSweep(const SweepArgs& args) {
   ProgressBar bar("sweep", configs.size() * dataset.size());
   std::atomic<std::size_t> frames_done{0};
   const int setting_threads = internal::ResolveThreads(args.threads);
+  const int parallel_settings = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(setting_threads), configs.size()));
   internal::ParallelForChunks(configs.size(), setting_threads, 1, [&](std::size_t begin, std::size_t end) {
     for (std::size_t s = begin; s < end; ++s) {
       const RunConfig& c = configs[s];
       LoopDetectorOptions options = c.detector;
-      // Settings side by side already fill the cores; threads inside a verification would only
-      // compete with them (the result is the same either way).
-      if (setting_threads > 1 && configs.size() > 1) options.verification.num_threads = 1;
+      // Settings side by side share the cores with the threads inside their verifications: each
+      // gets its share (the result is the same for any thread count).
+      if (parallel_settings > 1)
+        options.verification.num_threads = std::max(1, internal::ResolveThreads(0) / parallel_settings);
       LoopDetector detector(vocabulary, options, c.features, dataset.intrinsics());
       detector.UseReplayCache(replay);
       for (std::size_t i = 0; i < dataset.size(); ++i) {

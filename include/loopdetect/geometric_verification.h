@@ -84,8 +84,8 @@ struct GeometricVerificationOptions {
   // then the refinements of the starts, run side by side. Results do not depend on it (every
   // run and start is seeded and kept in its slot). Worth it when Verify is on the critical path
   // and a core is idle, e.g. a detector whose frames are extracted on another thread waits for
-  // its verification in a loop segment; 1 spawns no thread. Threads are started per call
-  // (~0.05 ms against 1-4 ms of pose work), not pooled.
+  // its verification in a loop segment; 1 spawns no thread. Threads are started twice per call
+  // (RANSAC runs, then refinements; ~0.05 ms each against 1-4 ms of pose work), not pooled.
   int num_threads = 1;
 
   // Throws InvalidArgumentError listing every out-of-range field.

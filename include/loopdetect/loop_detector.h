@@ -4,8 +4,9 @@
 // front end's). While Process() runs, any number of other threads may call num_frames(),
 // result(), loops() and stats(): they read a snapshot guarded by a shared mutex and never see a
 // half-written frame. Everything else (database(), features()) is for the processing thread only.
-// Process() starts threads of its own only with verification.num_threads != 1 (for the pose work
-// of a verification, joined before the verification returns).
+// Besides OpenCV's own thread pool (which Process(image) uses through ORB extraction), Process()
+// starts threads only with verification.num_threads != 1 (for the pose work of a verification,
+// joined before the verification returns).
 #pragma once
 
 #include <cstdint>

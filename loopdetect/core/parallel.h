@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <exception>
 #include <mutex>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -43,7 +44,11 @@ void ParallelForChunks(std::size_t n, int threads, std::size_t chunk, Body&& bod
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < workers; ++t) pool.emplace_back(run);
+  try {
+    for (int t = 1; t < workers; ++t) pool.emplace_back(run);
+  } catch (const std::system_error&) {
+    // No more threads (a resource limit): the ones started and this one do all the work.
+  }
   run();
   for (std::thread& t : pool) t.join();
   if (error) std::rethrow_exception(error);

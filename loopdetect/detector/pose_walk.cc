@@ -2,7 +2,9 @@
 // the old frame that passed the query, reading at each old frame whether its camera is behind,
 // ahead of or beside the query camera.
 #include <cmath>
+#include <cstdint>
 #include <optional>
+#include <utility>
 
 #include "loopdetect/detector/loop_detector_impl.h"
 
@@ -171,7 +173,9 @@ class LoopDetector::Impl::PoseWalker {
   int step_;  // +1 while the old camera is behind the query, -1 while ahead, 0: no walk (beside)
   std::int64_t frame_;
   int frame_inliers_;
-  GeometricVerificationResult reading_;  // the verification of frame_ (once the walk moved)
+  // The last reading the walk took (the frame it moved to or refined to; empty until it moves).
+  // frame_ may later fall back to before_, whose reading is not kept.
+  GeometricVerificationResult reading_;
   bool crossed_ = false;
   // The last frame still on the starting side: at the crossing, the old camera passed the query
   // between it and frame_.

@@ -15,11 +15,15 @@ SampsonPoint::SampsonPoint(const CameraIntrinsics& K, const Eigen::Vector2d& p1,
       x1((p1.x() - K.cx) / K.fx, (p1.y() - K.cy) / K.fy, 1.0),
       x2((p2.x() - K.cx) / K.fx, (p2.y() - K.cy) / K.fy, 1.0) {}
 
-// With y = R x1 and m = x2 x t: e = x2^T [t]x R x1 = m . y, the epipolar line of x1 is
-// l2 = t x y and that of x2 is l1 = R^T m; r = e / sqrt(a^2 + b^2 + c^2 + d^2) with
-// (a, b) = l2_xy / (fx, fy) and (c, d) = l1_xy / (fx, fy). R = M(q) / |q|^2 with M quadratic in
-// q, so dr/dq follows from dr/dR by the chain rule (Ceres' QuaternionRotatePoint also accepts a
-// quaternion that is not of unit norm, and so does this).
+// Evaluated with normalised coordinates x = K^-1 (u, v, 1): the numerator x2^T F x1 equals
+// x2n^T E x1n, and the pixel-space epipolar lines are K^-T (E x1n) and K^-T (E^T x2n), whose
+// first two components are those of E x1n (resp. E^T x2n) divided by (fx, fy). With y = R x1 and
+// m = x2 x t: e = x2^T [t]x R x1 = m . y, E x1 = l2 = t x y, E^T x2 = l1 = R^T m, and
+// r = e / sqrt(a^2 + b^2 + c^2 + d^2) with (a, b) = l2_xy / (fx, fy), (c, d) = l1_xy / (fx, fy).
+// r depends on t only up to scale (the unit-sphere manifold removes it) and on R only up to
+// scale, so with R = M(q) / |q|^2 (M quadratic in q; like Ceres' QuaternionRotatePoint, any
+// non-zero norm) dr/dq_k = <dr/dR, dM/dq_k> / |q|^2: the derivative of 1/|q|^2 multiplies
+// <dr/dR, R> = 0.
 double SampsonResidual(const SampsonPoint& p, const double* q, const double* t_in, double* dr_dq, double* dr_dt) {
   const double w = q[0], x = q[1], y = q[2], z = q[3];
   const double s = w * w + x * x + y * y + z * z;
@@ -47,13 +51,12 @@ double SampsonResidual(const SampsonPoint& p, const double* q, const double* t_i
   const Eigen::Vector3d cd(c * p.inv_fx, d * p.inv_fy, 0.0);
   if (dr_dq != nullptr) {
     const Eigen::Matrix3d G = m * (u * p.x1 - k * cd).transpose() - k * v * p.x1.transpose();  // dr/dR
-    Eigen::Matrix3d dM[4];
+    Eigen::Matrix3d dM[4];  // dM/dq_k / 2
     dM[0] << w, -z, y, z, w, -x, -y, x, w;
     dM[1] << x, y, z, y, -x, -w, z, w, -x;
     dM[2] << -y, x, w, x, y, z, -w, z, -y;
     dM[3] << -z, -w, x, w, -z, y, x, y, z;
-    const double g_dot_r = (G.array() * R.array()).sum();
-    for (int i = 0; i < 4; ++i) dr_dq[i] = (2.0 * (G.array() * dM[i].array()).sum() - 2.0 * q[i] * g_dot_r) / s;
+    for (int i = 0; i < 4; ++i) dr_dq[i] = 2.0 * (G.array() * dM[i].array()).sum() / s;
   }
   if (dr_dt != nullptr) {
     // de/dt = y x x2; d l2_0/dt = (0, y_z, -y_y), d l2_1/dt = (-y_z, 0, y_x); d l1_k/dt = R_col_k x x2.
