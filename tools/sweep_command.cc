@@ -172,9 +172,10 @@ int RunSweep(const SweepArgs& args) {
       const RunConfig& c = configs[s];
       LoopDetectorOptions options = c.detector;
       // Settings side by side share the cores with the threads inside their verifications: each
-      // gets its share (the result is the same for any thread count).
+      // gets at most its share (the result is the same for any thread count).
       if (parallel_settings > 1)
-        options.verification.num_threads = std::max(1, internal::ResolveThreads(0) / parallel_settings);
+        options.verification.num_threads = std::max(1, std::min(internal::ResolveThreads(options.verification.num_threads),
+                                                                internal::ResolveThreads(0) / parallel_settings));
       LoopDetector detector(vocabulary, options, c.features, dataset.intrinsics());
       detector.UseReplayCache(replay);
       for (std::size_t i = 0; i < dataset.size(); ++i) {

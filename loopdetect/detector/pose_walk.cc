@@ -19,8 +19,8 @@ double OldCameraForward(const GeometricVerificationResult& v) { return -(v.rotat
 // One walk from r->candidate: the steps of LoopDetector::Impl::PoseWalk, sharing its state.
 class LoopDetector::Impl::PoseWalker {
  public:
-  PoseWalker(const LoopDetector::Impl& detector, const BowVector& bow, const FeatureVector& fv, const Features& features,
-           DetectionResult* r)
+  PoseWalker(const LoopDetector::Impl& detector, const BowVector& bow, const FeatureVector& fv,
+             const Features& features, DetectionResult* r)
       : detector_(detector),
         options_(detector.options),
         bow_(bow),

@@ -120,23 +120,23 @@ FundamentalEstimate EstimateFundamentalRansac(const std::vector<Eigen::Vector2d>
   return estimate;
 }
 
-namespace {
-
-// Points farther than this many baselines (|t| = 1) count as at infinity and vote for no
-// candidate (cv::recoverPose's distanceThresh default).
-constexpr double kMaxDepthInBaselines = 50.0;
-
 Eigen::Matrix3d Skew(const Eigen::Vector3d& t) {
   Eigen::Matrix3d tx;
   tx << 0.0, -t.z(), t.y(), t.z(), 0.0, -t.x(), -t.y(), t.x(), 0.0;
   return tx;
 }
 
-// Normalised homogeneous coordinates K^-1 (u, v, 1).
+namespace {
+
+// Points farther than this many baselines (|t| = 1) count as at infinity and vote for no
+// candidate (cv::recoverPose's distanceThresh default).
+constexpr double kMaxDepthInBaselines = 50.0;
+
+// NormalisedPoint of every point.
 std::vector<Eigen::Vector3d> Normalise(const CameraIntrinsics& K, const std::vector<Eigen::Vector2d>& points) {
   std::vector<Eigen::Vector3d> out;
   out.reserve(points.size());
-  for (const Eigen::Vector2d& p : points) out.emplace_back((p.x() - K.cx) / K.fx, (p.y() - K.cy) / K.fy, 1.0);
+  for (const Eigen::Vector2d& p : points) out.push_back(NormalisedPoint(K, p));
   return out;
 }
 

@@ -24,6 +24,14 @@ struct FundamentalEstimate {
   std::vector<bool> inlier;                     // per correspondence (all false when !found)
 };
 
+// [t]x, the cross-product matrix: Skew(t) * v = t x v.
+Eigen::Matrix3d Skew(const Eigen::Vector3d& t);
+
+// Normalised homogeneous coordinates K^-1 (u, v, 1) of pixel p.
+inline Eigen::Vector3d NormalisedPoint(const CameraIntrinsics& K, const Eigen::Vector2d& p) {
+  return Eigen::Vector3d((p.x() - K.cx) / K.fx, (p.y() - K.cy) / K.fy, 1.0);
+}
+
 // Signed Sampson distance of (x1, x2) to F, pixels: x2^T F x1 / |(F x1)_xy, (F^T x2)_xy|.
 double SampsonDistance(const Eigen::Matrix3d& F, const Eigen::Vector2d& x1, const Eigen::Vector2d& x2);
 

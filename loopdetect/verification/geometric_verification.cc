@@ -175,10 +175,7 @@ GeometricVerificationResult GeometricVerifier::Verify(const Features& query, con
   result.has_pose = true;
   result.rotation = pose.rotation;
   result.translation = pose.translation;
-  Eigen::Matrix3d tx;
-  tx << 0.0, -pose.translation.z(), pose.translation.y(), pose.translation.z(), 0.0, -pose.translation.x(),
-      -pose.translation.y(), pose.translation.x(), 0.0;
-  result.essential = tx * pose.rotation;
+  result.essential = internal::Skew(pose.translation) * pose.rotation;
   result.pose_initial_cost = summary.initial_cost;
   result.pose_final_cost = summary.final_cost;
   result.pose_iterations = summary.iterations;

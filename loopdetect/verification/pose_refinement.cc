@@ -10,10 +10,7 @@
 namespace loopdetect::internal {
 
 SampsonPoint::SampsonPoint(const CameraIntrinsics& K, const Eigen::Vector2d& p1, const Eigen::Vector2d& p2)
-    : inv_fx(1.0 / K.fx),
-      inv_fy(1.0 / K.fy),
-      x1((p1.x() - K.cx) / K.fx, (p1.y() - K.cy) / K.fy, 1.0),
-      x2((p2.x() - K.cx) / K.fx, (p2.y() - K.cy) / K.fy, 1.0) {}
+    : inv_fx(1.0 / K.fx), inv_fy(1.0 / K.fy), x1(NormalisedPoint(K, p1)), x2(NormalisedPoint(K, p2)) {}
 
 // Evaluated with normalised coordinates x = K^-1 (u, v, 1): the numerator x2^T F x1 equals
 // x2n^T E x1n, and the pixel-space epipolar lines are K^-T (E x1n) and K^-T (E^T x2n), whose
