@@ -35,6 +35,34 @@ TEST(KittiPoses, ToleratesCrlfBlankLinesAndComments) {
   EXPECT_DOUBLE_EQ(poses[1].position.z(), 6.0);
 }
 
+TEST(KittiPoses, ReadsTheRotationBlock) {
+  TempDir tmp;
+  // 90 degrees about the camera's y axis: x_world = z_camera, z_world = -x_camera (hand-written);
+  // a zero block has no orientation.
+  WriteText(tmp / "p.txt", "0 0 1 5 0 1 0 6 -1 0 0 7\n0 0 0 1 0 0 0 2 0 0 0 3\n");
+  const std::vector<PoseSample> poses = ReadKittiPoses(tmp / "p.txt");
+  ASSERT_EQ(poses.size(), 2u);
+  ASSERT_TRUE(poses[0].has_orientation);
+  const Eigen::Vector3d axis_z = poses[0].orientation * Eigen::Vector3d::UnitZ();
+  EXPECT_NEAR(axis_z.x(), 1.0, 1e-12);
+  EXPECT_NEAR(axis_z.z(), 0.0, 1e-12);
+  EXPECT_NEAR((poses[0].orientation * Eigen::Vector3d::UnitX()).z(), -1.0, 1e-12);
+  EXPECT_FALSE(poses[1].has_orientation);
+  EXPECT_TRUE(poses[1].has_position);
+}
+
+TEST(TumTrajectory, NormalisesTheQuaternion) {
+  TempDir tmp;
+  // qx qy qz qw = (0, 0, 2, 2): 90 degrees about z once normalised; all zero: no orientation.
+  WriteText(tmp / "t.txt", "1.0 0 0 0 0 0 2 2\n2.0 1 0 0 0 0 0 0\n");
+  const std::vector<PoseSample> poses = ReadTumTrajectory(tmp / "t.txt");
+  ASSERT_EQ(poses.size(), 2u);
+  ASSERT_TRUE(poses[0].has_orientation);
+  EXPECT_NEAR(poses[0].orientation.norm(), 1.0, 1e-12);
+  EXPECT_NEAR((poses[0].orientation * Eigen::Vector3d::UnitX()).y(), 1.0, 1e-12);
+  EXPECT_FALSE(poses[1].has_orientation);
+}
+
 TEST(KittiPoses, ErrorsNameFileAndLine) {
   TempDir tmp;
   WriteText(tmp / "p.txt", "1 0 0 1 0 1 0 2 0 0 1 3\n1 0 0 1 0 1 0 2 0 0 1\n");

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <opencv2/core/mat.hpp>
 
 #include "loopdetect/camera.h"
@@ -44,6 +45,10 @@ struct Frame {
   // Metres, world frame: KITTI camera centre (translation column of the camera-to-world pose),
   // New College (easting, northing, 0), GPS fixes as local east-north-up about the first fix.
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  // Camera-to-world rotation of the ground-truth pose (KITTI poses, TUM trajectories; CSV and GPS
+  // have none): what the relative pose of a detected loop is scored against.
+  bool has_orientation = false;
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
 };
 
 enum class DatasetType { kKitti, kNewCollege, kStLucia, kFolder, kVideo };

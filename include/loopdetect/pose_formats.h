@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace loopdetect {
 
@@ -53,14 +54,21 @@ struct PoseSample {
   bool has_timestamp = false;     // false for KITTI poses and CSV files without a time column
   bool has_position = false;      // false for CSV rows whose position is NaN (GPS drop-out)
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // metres
+  // Camera-to-world rotation (KITTI's 3x3 block, TUM's quaternion), unit norm; false for formats
+  // without one (CSV) and for a TUM quaternion of zero norm.
+  bool has_orientation = false;
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
   int line = 0;                   // 1-based line number in the file
 };
 
 // KITTI odometry poses: exactly 12 finite numbers per line; position = (p[3], p[7], p[11]), the
-// camera centre in the world (= camera 0 at frame 0) frame.
+// camera centre in the world (= camera 0 at frame 0) frame; orientation = the 3x3 block (rows
+// p[0..2], p[4..6], p[8..10]), re-orthonormalised through the quaternion (the files print 6-9
+// digits).
 std::vector<PoseSample> ReadKittiPoses(const std::string& path);
 
-// TUM RGB-D trajectory: "timestamp tx ty tz qx qy qz qw" (8 finite numbers, quaternion ignored),
+// TUM RGB-D trajectory: "timestamp tx ty tz qx qy qz qw" (8 finite numbers; the quaternion,
+// camera-to-world, is normalised),
 // '#' comment lines; timestamps must increase strictly.
 std::vector<PoseSample> ReadTumTrajectory(const std::string& path);
 

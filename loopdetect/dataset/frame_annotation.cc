@@ -39,6 +39,8 @@ void AssignPositionsByOrder(const std::vector<PoseSample>& samples, const std::s
   for (std::size_t k = 0; k < frames->size(); ++k) {
     (*frames)[k].has_position = samples[k].has_position;
     (*frames)[k].position = samples[k].has_position ? samples[k].position : Eigen::Vector3d::Zero();
+    (*frames)[k].has_orientation = samples[k].has_position && samples[k].has_orientation;
+    (*frames)[k].orientation = (*frames)[k].has_orientation ? samples[k].orientation : Eigen::Quaterniond::Identity();
   }
 }
 
@@ -61,13 +63,22 @@ void AssignPositionsByTime(const std::vector<PoseSample>& samples, const std::st
     const bool next_ok = next && next->timestamp_s - t <= tolerance_s;
     const bool prev_ok = prev && t - prev->timestamp_s <= tolerance_s;
     f.has_position = true;
+    f.has_orientation = false;
+    f.orientation.setIdentity();
+    auto take = [&f](const PoseSample& s) {
+      f.position = s.position;
+      f.has_orientation = s.has_orientation;
+      if (s.has_orientation) f.orientation = s.orientation;
+    };
     if (next && next->timestamp_s == t) {
-      f.position = next->position;
+      take(*next);
     } else if (prev_ok && next_ok) {
       const double w = (t - prev->timestamp_s) / (next->timestamp_s - prev->timestamp_s);
       f.position = (1.0 - w) * prev->position + w * next->position;
+      f.has_orientation = prev->has_orientation && next->has_orientation;
+      if (f.has_orientation) f.orientation = prev->orientation.slerp(w, next->orientation);
     } else if (prev_ok || next_ok) {
-      f.position = prev_ok ? prev->position : next->position;
+      take(prev_ok ? *prev : *next);
     } else {
       f.has_position = false;
       f.position = Eigen::Vector3d::Zero();

@@ -83,6 +83,12 @@ std::vector<PoseSample> ReadKittiPoses(const std::string& path) {
     PoseSample sample;
     sample.has_position = true;
     sample.position = {m[3], m[7], m[11]};
+    Eigen::Matrix3d rotation;
+    rotation << m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10];
+    // A block that is no rotation (e.g. all zero, as some tools write for "unknown") gives none.
+    sample.has_orientation = (rotation * rotation.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-3 &&
+                             rotation.determinant() > 0.0;
+    if (sample.has_orientation) sample.orientation = Eigen::Quaterniond(rotation).normalized();
     sample.line = row.line;
     samples.push_back(sample);
   }
@@ -99,7 +105,11 @@ std::vector<PoseSample> ReadTumTrajectory(const std::string& path) {
     sample.has_timestamp = true;
     sample.position = {FieldAsDouble(path, row, 1, "tx"), FieldAsDouble(path, row, 2, "ty"),
                        FieldAsDouble(path, row, 3, "tz")};
-    for (int k = 4; k < 8; ++k) FieldAsDouble(path, row, k, "quaternion entry");
+    double q[4];
+    for (int k = 4; k < 8; ++k) q[k - 4] = FieldAsDouble(path, row, k, "quaternion entry");
+    sample.orientation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]);
+    sample.has_orientation = sample.orientation.norm() > 1e-9;
+    if (sample.has_orientation) sample.orientation.normalize(); else sample.orientation.setIdentity();
     sample.has_position = true;
     sample.line = row.line;
     CheckIncreasing(path, row.line, sample.timestamp_s, &previous);
