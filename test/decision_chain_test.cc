@@ -326,7 +326,8 @@ TEST_F(DecisionChain, NoTemporalConsistency) {
       // 41: five words, 1/5 each; expected 3 x 1/5 = 3/5 (Q, S21, S22), scores 1/5: nss 1/3 >=
       // 0.3. Island [20, 23] contains [21, 22]: overlap.
       {{Q, 20, 21, 22, 23}, kNoTc, 20, 23, 3},
-      {{Q, 5}, kNoTc, 5, 5, 1},          // 42: 20 - 5 = 15 > 3: restart
+      // 42: expected s(42, 41) = 1/5 (Q), s(42, 5) = 1/2: nss 5/2. 20 - 5 = 15 > 3: restart.
+      {{Q, 5}, kNoTc, 5, 5, 1},
       // 43: {Q: 1/4, S6: 1/4, S26: 1/2}, expected s(43, 42) = 1/4 (Q); s(43, 6) = 1/4 (nss 1),
       // s(43, 26) = 1/2 (nss 2). Two islands, [6, 6] (score 1) and [26, 26] (score 2): the window
       // takes the best, [26, 26], 26 - 5 = 21 > 3: restart, although [6, 6] would have fit.
