@@ -110,5 +110,87 @@ TEST(Metrics, PoseGroundTruthIgnoresIneligibleDetections) {
   EXPECT_DOUBLE_EQ(m.recall, 2.0 / 19.0);
 }
 
+// False loops by distance: frames on a line at hand-placed distances from frame 0. Frame 1 is
+// 100 m away, 1 s after frame 0, so every later frame (20 s on) is eligible with frame 0 (gap
+// >= 10 s, > 25 m driven); (1, 0) is only 1 s apart. Positions are exact in binary and
+// sqrt(d * d) = d exactly, so the band edges are hit exactly.
+std::vector<Frame> LineAtDistances(const std::vector<double>& distances_m) {
+  std::vector<Frame> frames(2);
+  frames[0].has_position = frames[1].has_position = true;
+  frames[1].timestamp_s = 1.0;
+  frames[1].position = {100.0, 0.0, 0.0};
+  for (std::size_t k = 0; k < distances_m.size(); ++k) {
+    Frame f;
+    f.index = static_cast<int>(frames.size());
+    f.timestamp_s = 20.0 + static_cast<double>(k);
+    f.has_position = true;
+    f.position = {0.0, distances_m[k], 0.0};
+    frames.push_back(f);
+  }
+  frames[1].index = 1;
+  return frames;
+}
+
+TEST(Metrics, FalseLoopsByDistanceBandWithTheBandEdgesIncludedInTheLowerBand) {
+  // Frames 2..11 at these distances from frame 0.
+  const std::vector<double> d = {4.0, 4.5, 5.99, 6.0, 6.01, 9.0, 10.0, 25.0, 25.01, 30.0};
+  const std::vector<Frame> frames = LineAtDistances(d);
+  const GroundTruth gt = GroundTruth::FromPositions(frames, GroundTruthOptions{});  // radius 4 m
+  std::vector<std::pair<int, int>> detections = {{1, 0}};  // ignored: 1 s apart
+  for (int k = 2; k < static_cast<int>(frames.size()); ++k) detections.emplace_back(k, 0);
+  const DetectionMetrics m = Evaluate(detections, static_cast<int>(frames.size()), gt);
+  EXPECT_EQ(m.ignored, 1);
+  EXPECT_EQ(m.tp, 1);  // 4.0 m: within the radius, inclusive
+  EXPECT_EQ(m.fp, 9);
+  EXPECT_EQ(m.fp_bands.radius_to_6m, 3);    // 4.5, 5.99, 6.0
+  EXPECT_EQ(m.fp_bands.from_6_to_10m, 3);   // 6.01, 9, 10
+  EXPECT_EQ(m.fp_bands.from_10_to_25m, 1);  // 25
+  EXPECT_EQ(m.fp_bands.beyond_25m, 2);      // 25.01, 30
+  EXPECT_EQ(m.fp_bands.unknown, 0);
+  // Either order of a pair is the same pair, the same distance.
+  const DetectionMetrics swapped = Evaluate({{0, 5}, {0, 11}}, static_cast<int>(frames.size()), gt);
+  EXPECT_EQ(swapped.fp_bands.radius_to_6m, 1);
+  EXPECT_EQ(swapped.fp_bands.beyond_25m, 1);
+}
+
+TEST(Metrics, TheFirstBandStartsAtTheRadius) {
+  // Radius 7 m: 6.5 m is a true loop, and nothing is left for the radius..6 m band.
+  const std::vector<Frame> frames = LineAtDistances({6.5, 7.0, 7.5, 12.0});
+  GroundTruthOptions options;
+  options.radius_m = 7.0;
+  const GroundTruth gt = GroundTruth::FromPositions(frames, options);
+  const DetectionMetrics m = Evaluate({{2, 0}, {3, 0}, {4, 0}, {5, 0}}, static_cast<int>(frames.size()), gt);
+  EXPECT_EQ(m.tp, 2);  // 6.5, 7.0
+  EXPECT_EQ(m.fp, 2);
+  EXPECT_EQ(m.fp_bands.radius_to_6m, 0);
+  EXPECT_EQ(m.fp_bands.from_6_to_10m, 1);   // 7.5
+  EXPECT_EQ(m.fp_bands.from_10_to_25m, 1);  // 12
+}
+
+TEST(Metrics, PairListFalseLoopsHaveNoDistance) {
+  const DetectionMetrics m = Evaluate({{5, 0}, {6, 2}, {8, 3}}, 10, TenFrames());
+  EXPECT_EQ(m.fp, 2);
+  EXPECT_EQ(m.fp_bands.unknown, 2);
+  EXPECT_EQ(m.fp_bands.radius_to_6m + m.fp_bands.from_6_to_10m + m.fp_bands.from_10_to_25m + m.fp_bands.beyond_25m, 0);
+  // A pair list over frames that have positions holds no positions either.
+  const std::vector<Frame> frames = LineAtDistances({30.0});
+  const GroundTruth listed = GroundTruth::FromPairs({}, frames);
+  EXPECT_FALSE(listed.Distance(2, 0).has_value());
+  EXPECT_EQ(Evaluate({{2, 0}}, 3, listed).fp_bands.unknown, 1);
+}
+
+TEST(Metrics, GroundTruthDistanceOfAPair) {
+  std::vector<Frame> frames = LineAtDistances({4.5, 30.0});
+  frames[3].has_position = false;
+  const GroundTruth gt = GroundTruth::FromPositions(frames, GroundTruthOptions{});
+  ASSERT_TRUE(gt.Distance(2, 0).has_value());
+  EXPECT_EQ(*gt.Distance(2, 0), 4.5);
+  EXPECT_EQ(*gt.Distance(0, 2), 4.5);
+  EXPECT_EQ(*gt.Distance(1, 0), 100.0);  // also for a pair that is not eligible
+  EXPECT_EQ(*gt.Distance(2, 2), 0.0);
+  EXPECT_FALSE(gt.Distance(3, 0).has_value());  // frame 3 has no position
+  EXPECT_TRUE(ThrowsWith<InvalidArgumentError>([&] { gt.Distance(4, 0); }, {"first frame 4 is outside 0..3"}));
+}
+
 }  // namespace
 }  // namespace loopdetect

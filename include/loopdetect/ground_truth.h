@@ -12,6 +12,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -69,6 +70,9 @@ class GroundTruth {
   int num_loop_frames() const { return num_loop_frames_; }
   // Earlier frames j with IsTrueLoop(i, j), ascending.
   std::vector<int> TrueLoopsOf(int i) const;
+  // |p_i - p_j|, metres, when the ground truth comes from positions and both frames have one;
+  // nullopt otherwise (a pair list holds no positions). InvalidArgumentError as IsEligible.
+  std::optional<double> Distance(int i, int j) const;
 
  private:
   struct PoseData;  // positions, times, cumulative path length, spatial grid

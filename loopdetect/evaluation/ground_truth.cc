@@ -168,6 +168,16 @@ bool GroundTruth::HasTrueLoop(int i) const {
   return has_true_loop_[static_cast<std::size_t>(i)] != 0;
 }
 
+std::optional<double> GroundTruth::Distance(int i, int j) const {
+  CheckFrame(i, "first");
+  CheckFrame(j, "second");
+  if (source_ != Source::kPositions) return std::nullopt;
+  const PoseData& d = *poses_;
+  const std::size_t a = static_cast<std::size_t>(i), b = static_cast<std::size_t>(j);
+  if (!d.has_position[a] || !d.has_position[b]) return std::nullopt;
+  return (d.positions[a] - d.positions[b]).norm();
+}
+
 std::vector<int> GroundTruth::TrueLoopsOf(int i) const {
   CheckFrame(i, "query");
   if (source_ == Source::kPairs) return earlier_partners_[static_cast<std::size_t>(i)];

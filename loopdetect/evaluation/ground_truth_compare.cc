@@ -7,20 +7,13 @@
 
 #include "loopdetect/dataset/text_table.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/evaluation/quantile.h"
 
 namespace loopdetect {
 namespace {
 
 using internal::FormatNumber;
-
-// Value at quantile q of sorted `v` (non-empty), linear between the neighbouring order statistics.
-double Quantile(const std::vector<double>& v, double q) {
-  const double rank = q * static_cast<double>(v.size() - 1);
-  const std::size_t lo = static_cast<std::size_t>(std::floor(rank));
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  const double frac = rank - static_cast<double>(lo);
-  return v[lo] + (v[hi] - v[lo]) * frac;
-}
+using internal::Quantile;
 
 double F1(std::int64_t common, std::int64_t a, std::int64_t b) {
   return a + b == 0 ? 0.0 : 2.0 * static_cast<double>(common) / static_cast<double>(a + b);

@@ -1,11 +1,23 @@
 #include "loopdetect/metrics.h"
 
 #include <algorithm>
+#include <optional>
 #include <string>
 
 #include "loopdetect/errors.h"
 
 namespace loopdetect {
+namespace {
+
+void CountFalseLoop(std::optional<double> distance_m, FalseLoopBands* bands) {
+  if (!distance_m) ++bands->unknown;
+  else if (*distance_m <= 6.0) ++bands->radius_to_6m;  // d > radius_m here, else a true loop
+  else if (*distance_m <= 10.0) ++bands->from_6_to_10m;
+  else if (*distance_m <= 25.0) ++bands->from_10_to_25m;
+  else ++bands->beyond_25m;
+}
+
+}  // namespace
 
 DetectionMetrics Evaluate(const std::vector<std::pair<int, int>>& detections, int num_frames, const GroundTruth& gt) {
   if (num_frames < 0 || num_frames > gt.num_frames()) {
@@ -31,6 +43,7 @@ DetectionMetrics Evaluate(const std::vector<std::pair<int, int>>& detections, in
       detected[static_cast<std::size_t>(std::max(query, match))] = 1;
     } else {
       ++m.fp;
+      CountFalseLoop(gt.Distance(query, match), &m.fp_bands);
     }
   }
   for (int i = 0; i < num_frames; ++i) {
