@@ -5,6 +5,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -35,22 +36,29 @@ TEST(Sweep, EverySettingEqualsTheSingleRunWithThatSetting) {
   std::istringstream pr(Slurp(dir.file("sweep/pr.csv")));
   std::string line;
   std::getline(pr, line);
-  EXPECT_EQ(line, "detector.alpha,detector.confirm_window,tp,fp,fn,precision,recall,f1");
+  EXPECT_EQ(line, "detector.alpha,detector.confirm_window,tp,fp,fn,precision,recall,f1,"
+                  "fp_radius_to_6m,fp_6_to_10m,fp_10_to_25m,fp_beyond_25m,fp_unknown");
+  const char* const bands[] = {"radius_to_6m", "from_6_to_10m", "from_10_to_25m", "beyond_25m", "unknown"};
   int rows = 0;
   while (std::getline(pr, line)) {
     std::stringstream cells(line);
-    std::string alpha, inliers, tp, fp, fn;
-    std::getline(cells, alpha, ',');
-    std::getline(cells, inliers, ',');
-    std::getline(cells, tp, ',');
-    std::getline(cells, fp, ',');
-    std::getline(cells, fn, ',');
+    std::vector<std::string> cell;
+    for (std::string c; std::getline(cells, c, ',');) cell.push_back(c);
+    ASSERT_EQ(cell.size(), 13u) << line;
     const std::string out = dir.file("run" + std::to_string(rows));
-    ASSERT_EQ(RunTool("run " + common + " --set detector.alpha=" + alpha + " --set detector.confirm_window=" + inliers + " --out " + out), 0);
+    ASSERT_EQ(RunTool("run " + common + " --set detector.alpha=" + cell[0] + " --set detector.confirm_window=" + cell[1] +
+                      " --out " + out),
+              0);
     const std::string metrics = Slurp(out + "/metrics.json");
-    EXPECT_EQ(JsonInt(metrics, "tp"), std::stoi(tp)) << line;
-    EXPECT_EQ(JsonInt(metrics, "fp"), std::stoi(fp)) << line;
-    EXPECT_EQ(JsonInt(metrics, "fn"), std::stoi(fn)) << line;
+    EXPECT_EQ(JsonInt(metrics, "tp"), std::stoi(cell[2])) << line;
+    EXPECT_EQ(JsonInt(metrics, "fp"), std::stoi(cell[3])) << line;
+    EXPECT_EQ(JsonInt(metrics, "fn"), std::stoi(cell[4])) << line;
+    int band_sum = 0;
+    for (int b = 0; b < 5; ++b) {
+      EXPECT_EQ(JsonInt(metrics, bands[b]), std::stoi(cell[8 + static_cast<std::size_t>(b)])) << line << " " << bands[b];
+      band_sum += std::stoi(cell[8 + static_cast<std::size_t>(b)]);
+    }
+    EXPECT_EQ(band_sum, std::stoi(cell[3])) << line;
     ++rows;
   }
   EXPECT_EQ(rows, 4);

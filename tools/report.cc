@@ -13,6 +13,13 @@ void MetricsRow(std::ostringstream& md, const std::string& name, const Detection
      << FormatNumber("%.4f", m.recall) << " | " << FormatNumber("%.4f", m.f1) << " |\n";
 }
 
+void PoseErrorRow(std::ostringstream& md, const std::string& name, const PoseErrorSummary& s) {
+  md << "| " << name << " | " << s.loops << " | " << s.loops_with_pose << " | " << s.rotation_deg.count << " | "
+     << FormatNumber("%.2f", s.rotation_deg.median_deg) << " | " << FormatNumber("%.2f", s.rotation_deg.p90_deg) << " | "
+     << s.translation_direction_deg.count << " | " << FormatNumber("%.2f", s.translation_direction_deg.median_deg) << " | "
+     << FormatNumber("%.2f", s.translation_direction_deg.p90_deg) << " |\n";
+}
+
 void ConfigSection(std::ostringstream& md, const RunConfig& config) {
   md << "\n## Configuration\n\n```yaml\n" << ConfigToYaml(config) << "```\n";
 }
@@ -30,6 +37,24 @@ void WriteRunReport(const std::string& out_dir, const RunConfig& config, const R
        << " frames have a true loop; " << outputs.metrics->ignored << " detections on non-eligible pairs ignored.\n\n";
     md << "| | TP | FP | FN | precision | recall | F1 |\n|---|---|---|---|---|---|---|\n";
     MetricsRow(md, "loopdetect", *outputs.metrics);
+    // A false loop a lane beside the old path is not a wrong street: the back end needs to know which.
+    const auto bands = FalseLoopBandCounts(outputs.metrics->fp_bands, config.ground_truth.radius_m);
+    md << "\nFalse loops by the ground-truth distance between their frames (each band up to and including its upper "
+          "edge; unknown: no positions):\n\n|";
+    for (const auto& band : bands) md << " " << band.first << " |";
+    md << "\n|";
+    for (std::size_t k = 0; k < bands.size(); ++k) md << "---|";
+    md << "\n|";
+    for (const auto& band : bands) md << " " << band.second << " |";
+    md << "\n";
+    if (outputs.pose_errors) {
+      md << "\nError of the loops' relative poses against the ground-truth poses (degrees; rotation: angle of R R_gt^T, "
+            "translation: angle between the directions):\n\n"
+            "| loops | count | with a pose | rotation scored | rotation median | rotation p90 | translation scored | "
+            "translation median | translation p90 |\n|---|---|---|---|---|---|---|---|---|\n";
+      PoseErrorRow(md, "true positives", outputs.pose_errors->true_loops);
+      PoseErrorRow(md, "all", outputs.pose_errors->all_loops);
+    }
   } else {
     md << "No ground truth (no poses, no pair list).\n";
   }

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "loopdetect/core/file_util.h"
+#include "tools/json_text.h"
 #include "tools/plots.h"
 #include "tools/text_format.h"
 
@@ -25,7 +26,7 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
   std::ostringstream csv;
   csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
          "consistent_entries,matches,features,flow_px,has_pose,match_center_x,match_center_y,match_center_z,"
-         "rotation_deg,neighbour_inlier_ratio\n";
+         "rotation_deg,neighbour_inlier_ratio,rotation_qw,rotation_qx,rotation_qy,rotation_qz\n";
   for (const DetectionResult& r : results) {
     csv << dataset.frame(r.query).index << ',' << FormatNumber("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
         << DatasetIndex(dataset, r.status == DetectionStatus::kLoop ? r.match : -1) << ',' << FormatNumber("%.6g", r.score) << ','
@@ -40,7 +41,17 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
     csv << (v.has_pose ? 1 : 0) << ',' << FormatNumber("%.4f", c.x()) << ',' << FormatNumber("%.4f", c.y()) << ','
         << FormatNumber("%.4f", c.z()) << ','
         << FormatNumber("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << ','
-        << FormatNumber("%.3f", r.neighbour_inlier_ratio) << '\n';
+        << FormatNumber("%.3f", r.neighbour_inlier_ratio) << ',';
+    // R itself (with match_center: t = -R c), so that the pose errors can be recomputed from
+    // this file and the poses; w >= 0 picks one of the two quaternions of R.
+    Eigen::Vector4d q = Eigen::Vector4d::Zero();
+    if (v.has_pose) {
+      const Eigen::Quaterniond rq = Eigen::Quaterniond(v.rotation).normalized();
+      q << rq.w(), rq.x(), rq.y(), rq.z();
+      if (q[0] < 0) q = -q;
+    }
+    csv << FormatNumber("%.6f", q[0]) << ',' << FormatNumber("%.6f", q[1]) << ',' << FormatNumber("%.6f", q[2]) << ','
+        << FormatNumber("%.6f", q[3]) << '\n';
   }
   return csv.str();
 }
@@ -60,13 +71,29 @@ std::string FrameTimesCsv(const Dataset& dataset, const std::vector<DetectionRes
   return csv.str();
 }
 
-std::string MetricsJson(const DetectionMetrics& m, const std::string& source) {
+std::string AngleStatsJson(const AngleErrorStats& s) {
+  return "{\"count\": " + std::to_string(s.count) + ", \"median\": " + JsonNumber(s.median_deg, 4) +
+         ", \"p90\": " + JsonNumber(s.p90_deg, 4) + "}";
+}
+
+std::string PoseSummaryJson(const PoseErrorSummary& s) {
+  return "{\"loops\": " + std::to_string(s.loops) + ", \"loops_with_pose\": " + std::to_string(s.loops_with_pose) +
+         ",\n      \"rotation_deg\": " + AngleStatsJson(s.rotation_deg) +
+         ",\n      \"translation_direction_deg\": " + AngleStatsJson(s.translation_direction_deg) + "}";
+}
+
+std::string MetricsJson(const DetectionMetrics& m, const LoopPoseEvaluation& poses, const std::string& source) {
+  const FalseLoopBands& b = m.fp_bands;
   std::ostringstream j;
   j << "{\n  \"tp\": " << m.tp << ",\n  \"fp\": " << m.fp << ",\n  \"fn\": " << m.fn
     << ",\n  \"precision\": " << FormatNumber("%.6f", m.precision) << ",\n  \"recall\": " << FormatNumber("%.6f", m.recall)
     << ",\n  \"f1\": " << FormatNumber("%.6f", m.f1) << ",\n  \"frames\": " << m.frames
-    << ",\n  \"gt_loop_frames\": " << m.gt_loop_frames << ",\n  \"ignored\": " << m.ignored << ",\n  \"ground_truth\": \""
-    << source << "\"\n}\n";
+    << ",\n  \"gt_loop_frames\": " << m.gt_loop_frames << ",\n  \"ignored\": " << m.ignored
+    << ",\n  \"fp_by_distance\": {\"radius_to_6m\": " << b.radius_to_6m << ", \"from_6_to_10m\": " << b.from_6_to_10m
+    << ", \"from_10_to_25m\": " << b.from_10_to_25m << ", \"beyond_25m\": " << b.beyond_25m << ", \"unknown\": " << b.unknown
+    << "},\n  \"pose_error\": {\n    \"true_loops\": " << PoseSummaryJson(poses.true_loops)
+    << ",\n    \"all_loops\": " << PoseSummaryJson(poses.all_loops) << "\n  },\n  \"ground_truth\": " << JsonQuote(source)
+    << "\n}\n";
   return j.str();
 }
 
@@ -109,6 +136,24 @@ std::vector<std::pair<int, int>> DetectedPairs(const std::vector<DetectionResult
   return pairs;
 }
 
+std::vector<LoopRelativePose> LoopPoses(const std::vector<DetectionResult>& results) {
+  std::vector<LoopRelativePose> loops;
+  for (const DetectionResult& r : results) {
+    if (r.status != DetectionStatus::kLoop) continue;
+    const GeometricVerificationResult& v = r.verification;
+    loops.push_back({static_cast<int>(r.query), static_cast<int>(r.match), v.has_pose, v.rotation, v.translation});
+  }
+  return loops;
+}
+
+std::vector<std::pair<std::string, int>> FalseLoopBandCounts(const FalseLoopBands& bands, double radius_m) {
+  return {{FormatNumber("%g", radius_m) + "-6 m", bands.radius_to_6m},
+          {"6-10 m", bands.from_6_to_10m},
+          {"10-25 m", bands.from_10_to_25m},
+          {"> 25 m", bands.beyond_25m},
+          {"unknown", bands.unknown}};
+}
+
 std::vector<StageSummary> SummariseStages(const std::vector<DetectionResult>& results) {
   const std::vector<std::pair<std::string, double StageTimes::*>> stages = {
       {"features", &StageTimes::features_ms},   {"transform", &StageTimes::transform_ms},
@@ -147,7 +192,9 @@ RunOutputs WriteRunOutputs(const std::string& out_dir, const RunConfig& config, 
   const std::optional<GroundTruth> gt = BuildGroundTruth(config, dataset, &outputs.ground_truth_source);
   if (gt) {
     outputs.metrics = Evaluate(DetectedPairs(results), static_cast<int>(results.size()), *gt);
-    internal::WriteFileAtomically(out_dir + "/metrics.json", MetricsJson(*outputs.metrics, outputs.ground_truth_source));
+    outputs.pose_errors = EvaluateLoopPoses(LoopPoses(results), dataset.frames(), *gt);
+    internal::WriteFileAtomically(out_dir + "/metrics.json",
+                                  MetricsJson(*outputs.metrics, *outputs.pose_errors, outputs.ground_truth_source));
   }
   std::string title = "loops along " + std::filesystem::path(config.dataset.root).filename().string();
   if (outputs.metrics)
@@ -174,6 +221,18 @@ void PrintRunSummary(std::ostream& out, const RunConfig& config, const Dataset& 
     out << "  TP " << m.tp << "  FP " << m.fp << "  FN " << m.fn << "  ignored " << m.ignored << "\n";
     out << "  precision " << FormatNumber("%.4f", m.precision) << "  recall " << FormatNumber("%.4f", m.recall) << "  F1 "
         << FormatNumber("%.4f", m.f1) << "\n";
+    out << "  FP by distance:";
+    for (const auto& [band, count] : FalseLoopBandCounts(m.fp_bands, config.ground_truth.radius_m)) out << "  " << band << " " << count;
+    out << "\n";
+    auto pose_line = [&out](const char* name, const PoseErrorSummary& s) {
+      out << "  pose error of " << name << ": " << s.loops_with_pose << " of " << s.loops << " with a pose; rotation over "
+          << s.rotation_deg.count << ": median " << FormatNumber("%.2f", s.rotation_deg.median_deg) << ", p90 "
+          << FormatNumber("%.2f", s.rotation_deg.p90_deg) << " deg; translation direction over "
+          << s.translation_direction_deg.count << ": median " << FormatNumber("%.2f", s.translation_direction_deg.median_deg)
+          << ", p90 " << FormatNumber("%.2f", s.translation_direction_deg.p90_deg) << " deg\n";
+    };
+    pose_line("TP loops", outputs.pose_errors->true_loops);
+    pose_line("all loops", outputs.pose_errors->all_loops);
   } else {
     out << "  no ground truth (the dataset has no positions and no pairs file was given)\n";
   }

@@ -10,6 +10,7 @@
 #include "loopdetect/dataset.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/metrics.h"
+#include "loopdetect/pose_error.h"
 
 namespace loopdetect::cli {
 
@@ -22,6 +23,7 @@ struct StageSummary {
 
 struct RunOutputs {
   std::optional<DetectionMetrics> metrics;  // when ground truth exists
+  std::optional<LoopPoseEvaluation> pose_errors;  // with the metrics
   std::string ground_truth_source;          // "poses (radius 4 m, ...)" or the pairs file
   std::vector<StageSummary> stages;
 };
@@ -36,6 +38,12 @@ std::optional<GroundTruth> BuildGroundTruth(const RunConfig& config, const Datas
 
 // (query, match) frame positions of the loops, for Evaluate().
 std::vector<std::pair<int, int>> DetectedPairs(const std::vector<DetectionResult>& results);
+
+// Every loop with its relative pose (if any), for EvaluateLoopPoses().
+std::vector<LoopRelativePose> LoopPoses(const std::vector<DetectionResult>& results);
+
+// "radius-6 m", "6-10 m", "10-25 m", "> 25 m", "unknown" with their counts, for summaries.
+std::vector<std::pair<std::string, int>> FalseLoopBandCounts(const FalseLoopBands& bands, double radius_m);
 
 std::vector<StageSummary> SummariseStages(const std::vector<DetectionResult>& results);
 

@@ -201,12 +201,15 @@ int RunSweep(const SweepArgs& args) {
 
   std::ostringstream csv;
   for (const Param& p : params) csv << p.key << ',';
-  csv << "tp,fp,fn,precision,recall,f1\n";
+  // The false-loop bands come after the columns that were there first, so that readers by position keep working.
+  csv << "tp,fp,fn,precision,recall,f1,fp_radius_to_6m,fp_6_to_10m,fp_10_to_25m,fp_beyond_25m,fp_unknown\n";
   for (std::size_t s = 0; s < points.size(); ++s) {
     for (const std::string& v : grid[s]) csv << v << ',';
     const DetectionMetrics& m = points[s].metrics;
-    char row[160];
-    std::snprintf(row, sizeof(row), "%d,%d,%d,%.6f,%.6f,%.6f\n", m.tp, m.fp, m.fn, m.precision, m.recall, m.f1);
+    const FalseLoopBands& b = m.fp_bands;
+    char row[256];
+    std::snprintf(row, sizeof(row), "%d,%d,%d,%.6f,%.6f,%.6f,%d,%d,%d,%d,%d\n", m.tp, m.fp, m.fn, m.precision, m.recall, m.f1,
+                  b.radius_to_6m, b.from_6_to_10m, b.from_10_to_25m, b.beyond_25m, b.unknown);
     csv << row;
   }
   SaveTrainedVocabulary(base, *vocabulary, args.out);
