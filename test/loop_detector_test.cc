@@ -262,17 +262,22 @@ TEST(LoopDetector, CheckpointsWithImpossibleStatesAreRefused) {
     test::WriteText(dir.file("bad.ldck"), s);
     return dir.file("bad.ldck");
   };
-  // header 12 + database 60 + frame count 8 + frame 32 + previous bag 16 = 128: the window.
+  // header 12 + database 60 + frame count 8 + frame 32 + its odometry 57 (flag, quaternion,
+  // centre) + previous bag 16 = 185: the window.
   const std::int32_t huge = 0x7fffffff;
-  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(128, &huge, 4), vocabulary, options); },
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(185, &huge, 4), vocabulary, options); },
                                             {"invalid temporal window state"}));
-  // + window 16 + result count 8 = 152: the first result (status, query, time, match).
+  // An odometry quaternion that is not a rotation (the frame's odometry starts at 12+60+8+32 = 112).
+  const double two = 2.0;
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(113, &two, 8), vocabulary, options); },
+                                            {"frame 0: invalid odometry pose"}));
+  // + window 16 + result count 8 = 209: the first result (status, query, time, match).
   const std::int32_t loop = 0;
   const std::int64_t match = 5;
   std::string s = good;
-  std::memcpy(s.data() + 152, &loop, 4);
-  std::memcpy(s.data() + 168, &match, 8);
-  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(0, s.data(), 172), vocabulary, options); },
+  std::memcpy(s.data() + 209, &loop, 4);
+  std::memcpy(s.data() + 225, &match, 8);
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(0, s.data(), 229), vocabulary, options); },
                                             {"result of frame 0: frame numbers out of range"}));
   EXPECT_EQ(LoopDetector::Load(patched(0, good.data(), 8), vocabulary, options).num_frames(), 1u);  // the layout is right
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -198,6 +199,71 @@ TEST(PoseWalk, ASecondDriveThatTurnsOffTheStreetMatchesOnlyNearbyOldFrames) {
     ASSERT_GE(distances.size(), 20u) << confirm;
     for (double d : distances) EXPECT_LE(d, 4.0) << confirm;
   }
+}
+
+// DetectorMode::kLocalise on the same street. The odometry drifts: positions scaled by 1.01 and
+// turned 2 degrees about the vertical, plus an offset of 0.02 m per second (so the second drive's
+// odometry is 2+ m off the first's): only the old frames' poses next to each other are used, and
+// those stay locally metric.
+struct LocaliseOutcome {
+  std::vector<double> loop_distances;  // |query - match| of the loops of the second drive, metres
+  int too_far = 0;                     // second-drive frames rejected as too far
+  int first_drive_loops = 0;
+};
+
+LocaliseOutcome Localise(double second_drive_x, bool with_odometry) {
+  LoopDetectorOptions options;
+  options.mode = DetectorMode::kLocalise;
+  const Street street = MakeStreet(7);
+  internal::Random rng(11);
+  std::vector<Features> frames;
+  std::vector<Eigen::Vector3d> centres;
+  for (int p = 0; p < 2; ++p)
+    for (int i = 0; i <= 50; ++i) {
+      centres.emplace_back(p == 1 ? second_drive_x : 0.0, 0.0, i);
+      frames.push_back(View(street, centres.back(), 0.0, rng));
+    }
+  LoopDetector detector = DetectorFor(frames, options);
+  const Eigen::Quaterniond drift_rotation(Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()));
+  LocaliseOutcome out;
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const bool second = f > 50;
+    const double t = second ? 100.0 + static_cast<double>(f - 51) : static_cast<double>(f);
+    std::optional<OdometryPose> odometry;
+    if (with_odometry) {
+      odometry = OdometryPose{drift_rotation, drift_rotation * (1.01 * centres[f]) + Eigen::Vector3d(0.02 * t, 0.0, 0.0)};
+    }
+    const DetectionResult r = detector.Process(frames[f], t, odometry);
+    if (r.status == DetectionStatus::kLoop && !second) ++out.first_drive_loops;
+    if (r.status == DetectionStatus::kLoop && second)
+      out.loop_distances.push_back((centres[f] - centres[static_cast<std::size_t>(r.match)]).norm());
+    if (r.status == DetectionStatus::kTooFar && second) ++out.too_far;
+    if (r.status == DetectionStatus::kLoop || r.status == DetectionStatus::kTooFar) {
+      EXPECT_EQ(r.localisation_metric, with_odometry);
+      EXPECT_GE(r.localisation_views, 2);
+    }
+  }
+  return out;
+}
+
+TEST(Localise, TheSameLaneMatchesTheOldFrameAtTheQuerysPosition) {
+  for (const bool odometry : {true, false}) {
+    const LocaliseOutcome o = Localise(0.0, odometry);
+    ASSERT_GE(o.loop_distances.size(), 20u) << odometry;
+    for (double d : o.loop_distances) EXPECT_LE(d, 1.0) << odometry;
+    EXPECT_EQ(o.too_far, 0) << odometry;
+    // Frames a few seconds old see the same street from behind: the old path never reaches the query.
+    EXPECT_EQ(o.first_drive_loops, 0) << odometry;
+  }
+}
+
+TEST(Localise, WithOdometryALaneFiveMetresBesideIsTooFarAndTwoAndAHalfIsALoop) {
+  const LocaliseOutcome far = Localise(5.0, true);
+  EXPECT_TRUE(far.loop_distances.empty());
+  EXPECT_GE(far.too_far, 10);
+  const LocaliseOutcome near = Localise(2.5, true);
+  ASSERT_GE(near.loop_distances.size(), 10u);
+  for (double d : near.loop_distances) EXPECT_LE(d, 2.5 + 1.0);  // beside the query, within a frame
 }
 
 }  // namespace

@@ -189,7 +189,7 @@ int RunDetector(const RunArgs& args) {
         item = pipeline->Next(i);
         if (!args.cache.empty() && first == 0) to_cache.push_back(item.features);
       }
-      RecordResult(*detector, detector->Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms), &results);
+      RecordResult(*detector, detector->Process(std::move(item.features), dataset.frame(i).timestamp_s, FrameOdometry(dataset.frame(i)), item.ms), &results);
       bar.Update(i + 1);
       if (args.checkpoint_every > 0 && (i + 1) % static_cast<std::size_t>(args.checkpoint_every) == 0 && i + 1 < dataset.size()) {
         save_vocabulary();

@@ -26,7 +26,8 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
   std::ostringstream csv;
   csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
          "consistent_entries,matches,features,flow_px,has_pose,match_center_x,match_center_y,match_center_z,"
-         "rotation_deg,neighbour_inlier_ratio,rotation_qw,rotation_qx,rotation_qy,rotation_qz\n";
+         "rotation_deg,neighbour_inlier_ratio,rotation_qw,rotation_qx,rotation_qy,rotation_qz,localisation_views,"
+         "loop_distance,path_offset\n";
   for (const DetectionResult& r : results) {
     csv << dataset.frame(r.query).index << ',' << FormatNumber("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
         << DatasetIndex(dataset, r.status == DetectionStatus::kLoop ? r.match : -1) << ',' << FormatNumber("%.6g", r.score) << ','
@@ -51,7 +52,8 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
       if (q[0] < 0) q = -q;
     }
     csv << FormatNumber("%.6f", q[0]) << ',' << FormatNumber("%.6f", q[1]) << ',' << FormatNumber("%.6f", q[2]) << ','
-        << FormatNumber("%.6f", q[3]) << '\n';
+        << FormatNumber("%.6f", q[3]) << ',' << r.localisation_views << ',' << FormatNumber("%.3f", r.loop_distance) << ','
+        << FormatNumber("%.3f", r.path_offset) << '\n';
   }
   return csv.str();
 }

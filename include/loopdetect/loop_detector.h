@@ -17,6 +17,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <opencv2/core/mat.hpp>
 
 #include "loopdetect/camera.h"
@@ -42,14 +43,49 @@ enum class DetectionStatus {
   kPendingConfirmation,
   kUnconfirmed,             // verified, but the next frame did not verify a match near it
   kNoFeatures,              // the frame has no features (a blank or featureless image): not queried
+  // DetectorMode::kLocalise only (match and candidate are the nearest old frame):
+  kNotLocalised,            // verified, but fewer than two old views agree on where the query is
+  kTooFar,                  // localised farther than max_loop_distance_m from the old frame (odometry scale)
 };
 const char* ToString(DetectionStatus status);  // "loop", "close_matches_only", ...
+
+// The two behaviours users can name.
+enum class DetectorMode {
+  // DLoopDetector's decision chain (islands, temporal consistency, one verification).
+  kDLoopDetector,
+  // The same chain up to the verified candidate, then: where is the query on the old path? The
+  // candidate and old frames around it are verified with the pose; their rays to the query camera
+  // meet at its position (path_localisation.h), the match becomes the old frame nearest to it,
+  // and with odometry (locally metric) a loop farther than max_loop_distance_m is rejected.
+  kLocalise,
+};
+DetectorMode ParseDetectorMode(const std::string& name);  // "dloopdetector", "localise"
+const char* ToString(DetectorMode mode);
+
+// Camera pose from the system's odometry (wheel, IMU or visual): drifting over a sequence but
+// locally metric, which is all the localisation uses (old frames next to each other).
+struct OdometryPose {
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();  // camera-to-world
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();               // camera centre in the odometry frame, metres
+};
 
 enum class CandidateSelection { kMostInliers, kLeastFlow };
 CandidateSelection ParseCandidateSelection(const std::string& name);  // "most_inliers", "least_flow"
 const char* ToString(CandidateSelection selection);
 
 struct LoopDetectorOptions {
+  DetectorMode mode = DetectorMode::kDLoopDetector;
+  // kLocalise with odometry: a loop whose query is localised farther than this from the nearest
+  // old frame is rejected (kTooFar), metres. Also the spacing of the old frames verified around
+  // the candidate: about half of it before and after, so that they bracket a query within it.
+  double max_loop_distance_m = 4.0;
+  // kLocalise without odometry: the old frames verified around the candidate are this many frames
+  // before and after it (the old path's own spacing is the unit of the localisation).
+  int localisation_step_frames = 3;
+  // kLocalise: an old view agrees with a position when its bearing points within this angle of it,
+  // degrees (the five-point pose's direction is good to 1-2 degrees; a bas-relief misreading is
+  // off by tens).
+  double localisation_max_ray_error_deg = 5.0;
   // Direct-index level for verification, counted up from the leaves (DLoopDetector: 2 on L=6;
   // 0 matches only features of the same word: fast, fewer matches).
   int direct_index_levels_up = 2;
@@ -178,6 +214,12 @@ struct DetectionResult {
   std::int64_t confirmed_frame = -1;  // confirm_window: the previous frame, if this one confirmed it
   double inlier_flow_px = -1.0;
   double neighbour_inlier_ratio = -1.0;  // max_neighbour_inlier_ratio: the measured ratio (-1: not measured)  // median image motion of the inliers, pixels (-1: not verified)
+  // kLocalise: the localisation of the query on the old path (distance and offset are metres with
+  // odometry, old-frame steps (localisation_step_frames = 1) without; -1 when not localised).
+  int localisation_views = 0;          // old views whose rays agree on the query's position
+  bool localisation_metric = false;    // distances in metres (odometry) rather than old-frame steps
+  double loop_distance = -1.0;         // from the query to the match (the nearest old frame)
+  double path_offset = -1.0;           // from the query to the old path (lateral offset beside it)
   GeometricVerificationResult verification;  // of the candidate; default when not verified
   StageTimes times;
 };
@@ -211,6 +253,10 @@ class LoopDetector {
   // Processes already extracted features (e.g. from the SLAM front end, or extracted on another
   // thread: see `loopdetect run`, which extracts frame t+1 while frame t is processed).
   DetectionResult Process(Features features, double timestamp_s, double features_ms = 0.0);
+  // ... with the frame's odometry pose (kLocalise uses it for metric scale; frames without one
+  // are localised without scale).
+  DetectionResult Process(Features features, double timestamp_s, const std::optional<OdometryPose>& odometry,
+                          double features_ms = 0.0);
 
   // Readable from any thread (see the header comment).
   std::size_t num_frames() const;

@@ -183,6 +183,11 @@ std::vector<Binding> MakeBindings() {
                    [](RunConfig& c, const std::string& v) { c.vocabulary.train.max_iterations = static_cast<int>(ParseInteger(v)); },
                    [](const RunConfig& c) { return std::to_string(c.vocabulary.train.max_iterations); }));
   // detector
+  b.push_back(Bind("detector.mode", [](RunConfig& c, const std::string& v) { c.detector.mode = ParseDetectorMode(Trim(v)); },
+                   [](const RunConfig& c) { return std::string(ToString(c.detector.mode)); }));
+  b.push_back(BindNumber("detector.max_loop_distance_m", &RunConfig::detector, &L::max_loop_distance_m));
+  b.push_back(BindInt("detector.localisation_step_frames", &RunConfig::detector, &L::localisation_step_frames));
+  b.push_back(BindNumber("detector.localisation_max_ray_error_deg", &RunConfig::detector, &L::localisation_max_ray_error_deg));
   b.push_back(BindInt("detector.direct_index_levels_up", &RunConfig::detector, &L::direct_index_levels_up));
   b.push_back(BindInt("detector.max_db_results", &RunConfig::detector, &L::max_db_results));
   b.push_back(BindBool("detector.use_nss", &RunConfig::detector, &L::use_nss));

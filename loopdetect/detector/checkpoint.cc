@@ -2,6 +2,7 @@
 // checkpoint continues exactly as if it had never stopped.
 //   magic "LDCKPT\r\n", version, database body, per frame (timestamp, keypoints, descriptors),
 //   the previous frame's bag of words (full precision), the temporal window, every result.
+#include <cmath>
 #include <type_traits>
 
 #include "loopdetect/core/binary_io.h"
@@ -13,7 +14,8 @@ namespace loopdetect {
 namespace {
 
 const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
-constexpr std::uint32_t kCheckpointVersion = 2;  // 2: DetectionResult::confirmed_frame, neighbour_inlier_ratio
+// 2: DetectionResult::confirmed_frame, neighbour_inlier_ratio; 3: odometry, localisation fields
+constexpr std::uint32_t kCheckpointVersion = 3;
 
 static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
 static_assert(std::is_trivially_copyable<FeatureMatch>::value, "matches are written raw");
@@ -39,6 +41,10 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
   out->Put(r.inlier_flow_px);
   out->Put<std::int64_t>(r.confirmed_frame);
   out->Put(r.neighbour_inlier_ratio);
+  out->Put<std::int32_t>(r.localisation_views);
+  out->Put<std::uint8_t>(r.localisation_metric);
+  out->Put(r.loop_distance);
+  out->Put(r.path_offset);
   const GeometricVerificationResult& v = r.verification;
   out->Put<std::uint8_t>(v.verified);
   out->Put<std::int32_t>(static_cast<std::int32_t>(v.status));
@@ -60,7 +66,7 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
 DetectionResult GetResult(internal::BinaryReader* in) {
   DetectionResult r;
   const auto status = in->Get<std::int32_t>();
-  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kNoFeatures)) in->Fail("invalid detection status");
+  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kTooFar)) in->Fail("invalid detection status");
   r.status = static_cast<DetectionStatus>(status);
   r.query = in->Get<FrameId>();
   r.timestamp_s = in->Get<double>();
@@ -78,6 +84,10 @@ DetectionResult GetResult(internal::BinaryReader* in) {
   r.inlier_flow_px = in->Get<double>();
   r.confirmed_frame = in->Get<std::int64_t>();
   r.neighbour_inlier_ratio = in->Get<double>();
+  r.localisation_views = in->Get<std::int32_t>();
+  r.localisation_metric = in->Get<std::uint8_t>() != 0;
+  r.loop_distance = in->Get<double>();
+  r.path_offset = in->Get<double>();
   GeometricVerificationResult& v = r.verification;
   v.verified = in->Get<std::uint8_t>() != 0;
   const auto vstatus = in->Get<std::int32_t>();
@@ -141,6 +151,11 @@ void LoopDetector::Save(const std::string& path) const {
     out.Put<std::int32_t>(d.frame_features[f].image_height);
     out.PutVector(d.frame_features[f].keypoints);
     out.PutVector(d.frame_features[f].descriptors);
+    const std::optional<OdometryPose>& odometry = d.odometry[f];
+    out.Put<std::uint8_t>(odometry.has_value());
+    const OdometryPose pose = odometry.value_or(OdometryPose{});
+    out.PutBytes(pose.rotation.coeffs().data(), sizeof(double) * 4);
+    out.PutBytes(pose.centre.data(), sizeof(double) * 3);
   }
   // Word and weight arrays apart: BowEntry has padding bytes, which would make files differ.
   std::vector<WordId> words;
@@ -185,6 +200,13 @@ LoopDetector LoopDetector::Load(const std::string& path, std::shared_ptr<const V
     for (std::uint32_t index : d.database.direct_index(static_cast<FrameId>(f)).feature_indices)
       if (index >= features.size()) in.Fail("frame " + std::to_string(f) + ": direct index names a missing feature");
     d.frame_features.push_back(std::move(features));
+    const bool has_odometry = in.Get<std::uint8_t>() != 0;
+    OdometryPose pose;
+    in.GetBytes(pose.rotation.coeffs().data(), sizeof(double) * 4);
+    in.GetBytes(pose.centre.data(), sizeof(double) * 3);
+    if (!pose.centre.allFinite() || !pose.rotation.coeffs().allFinite() || std::abs(pose.rotation.norm() - 1.0) > 1e-6)
+      in.Fail("frame " + std::to_string(f) + ": invalid odometry pose");
+    d.odometry.push_back(has_odometry ? std::optional<OdometryPose>(pose) : std::nullopt);
   }
   const auto words = in.GetVector<WordId>();
   const auto weights = in.GetVector<double>();

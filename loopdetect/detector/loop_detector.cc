@@ -60,9 +60,19 @@ const char* ToString(DetectionStatus status) {
     case DetectionStatus::kPendingConfirmation: return "pending_confirmation";
     case DetectionStatus::kUnconfirmed: return "unconfirmed";
     case DetectionStatus::kNoFeatures: return "no_features";
+    case DetectionStatus::kNotLocalised: return "not_localised";
+    case DetectionStatus::kTooFar: return "too_far";
   }
   return "unknown";
 }
+
+DetectorMode ParseDetectorMode(const std::string& name) {
+  if (name == "dloopdetector") return DetectorMode::kDLoopDetector;
+  if (name == "localise") return DetectorMode::kLocalise;
+  throw InvalidArgumentError("unknown detector mode '" + name + "' (expected dloopdetector or localise)");
+}
+
+const char* ToString(DetectorMode mode) { return mode == DetectorMode::kDLoopDetector ? "dloopdetector" : "localise"; }
 
 CandidateSelection ParseCandidateSelection(const std::string& name) {
   if (name == "most_inliers") return CandidateSelection::kMostInliers;
@@ -82,6 +92,10 @@ void LoopDetectorOptions::Check() const {
     got << value;
     errors += " " + what + " (got " + got.str() + ");";
   };
+  require(max_loop_distance_m > 0.0, "max_loop_distance_m must be > 0", max_loop_distance_m);
+  require(localisation_step_frames >= 1, "localisation_step_frames must be >= 1", localisation_step_frames);
+  require(localisation_max_ray_error_deg > 0.0 && localisation_max_ray_error_deg < 90.0,
+          "localisation_max_ray_error_deg must be in (0, 90)", localisation_max_ray_error_deg);
   require(direct_index_levels_up >= 0, "direct_index_levels_up must be >= 0", direct_index_levels_up);
   require(max_db_results >= 1, "max_db_results must be >= 1", max_db_results);
   require(min_nss_factor >= 0.0, "min_nss_factor must be >= 0", min_nss_factor);
@@ -195,6 +209,19 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
   }
   if (r->verification.verified && options.max_inlier_flow_px > 0 && r->inlier_flow_px > options.max_inlier_flow_px) {
     r->status = DetectionStatus::kFailedGeometry;
+    return;
+  }
+  if (options.mode == DetectorMode::kLocalise && r->verification.verified) {
+    // The localisation needs the pose: without intrinsics or pose estimation nothing is localised.
+    if (intrinsics && options.verification.estimate_pose)
+      r->verification = VerifyAgainst(features, fv, static_cast<FrameId>(r->candidate), PoseMode::kFull);
+    if (!r->verification.verified) {
+      r->status = DetectionStatus::kFailedGeometry;
+    } else if (!r->verification.has_pose) {
+      r->status = DetectionStatus::kNotLocalised;
+    } else {
+      Localise(bow, fv, features, r);
+    }
     return;
   }
   if (r->verification.verified && intrinsics && options.verification.estimate_pose) {
@@ -334,7 +361,15 @@ DetectionResult LoopDetector::Process(const cv::Mat& image, double timestamp_s) 
 }
 
 DetectionResult LoopDetector::Process(Features features, double timestamp_s, double features_ms) {
+  return Process(std::move(features), timestamp_s, std::nullopt, features_ms);
+}
+
+DetectionResult LoopDetector::Process(Features features, double timestamp_s, const std::optional<OdometryPose>& odometry,
+                                      double features_ms) {
   Impl& d = *impl_;
+  if (odometry && !(odometry->centre.allFinite() && odometry->rotation.coeffs().allFinite() &&
+                    std::abs(odometry->rotation.norm() - 1.0) < 1e-6))
+    throw InvalidArgumentError("odometry pose must be finite with a unit quaternion");
   if (features.keypoints.size() != features.descriptors.size())
     throw InvalidArgumentError("Features with " + std::to_string(features.keypoints.size()) + " keypoints and " +
                                std::to_string(features.descriptors.size()) + " descriptors");
@@ -364,6 +399,7 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
   }
   d.database.Add(bow, fv);
   d.timestamps.push_back(timestamp_s);
+  d.odometry.push_back(odometry);
   d.frame_features.push_back(std::move(features));
   d.last_bow = std::move(bow);
   r.times.total_ms = features_ms + internal::MillisecondsSince(start);

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <algorithm>
+#include <map>
 #include <optional>
+#include <utility>
 #include <shared_mutex>
 #include <vector>
 
@@ -72,6 +74,14 @@ struct LoopDetector::Impl {
   bool PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const;
   class PoseWalker;
 
+  // DetectorMode::kLocalise (detector/localise.cc): from the verified candidate r->candidate with
+  // its full pose in r->verification, localises the query on the old path, moves the match to the
+  // nearest old frame and sets r->status (kLoop, kNotLocalised or kTooFar).
+  void Localise(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const;
+  // Verification with pose of old frame b against old frame a (X_b = R X_a + s t), memoised: the
+  // same old pairs recur for consecutive queries of a loop segment.
+  const GeometricVerificationResult& VerifyOldPair(FrameId a, FrameId b) const;
+
   LoopDetectorOptions options;
   FeatureExtractor extractor;
   Database database;
@@ -81,7 +91,10 @@ struct LoopDetector::Impl {
   std::optional<CameraIntrinsics> intrinsics;
   std::vector<Features> frame_features;
   std::vector<double> timestamps;
+  std::vector<std::optional<OdometryPose>> odometry;  // per frame, as given to Process
   BowVector last_bow;
+  // VerifyOldPair's memo (a cache of a deterministic function: not part of the checkpoint).
+  mutable std::map<std::pair<FrameId, FrameId>, GeometricVerificationResult> old_pairs;
 
   mutable std::shared_mutex results_mutex;
   std::vector<DetectionResult> results;

@@ -1,0 +1,205 @@
+// DetectorMode::kLocalise: where is the query on the old path? The verified candidate and the old
+// frames before and after it are verified against the query with the pose; each gives the
+// direction from its camera to the query camera. Placed in one frame (the odometry's, which is
+// locally metric, or without odometry the candidate camera's, with the old frames' own relative
+// poses and their spacing as the unit), the rays meet at the query's position; the match becomes
+// the old frame nearest to it.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <utility>
+#include <vector>
+
+#include "loopdetect/detector/loop_detector_impl.h"
+#include "loopdetect/detector/path_localisation.h"
+
+namespace loopdetect {
+namespace {
+
+using internal::OldView;
+
+// Old frames farther than this from the centre frame are not searched for the nearest one.
+constexpr int kPathSearchFrames = 30;
+// A stopped old camera: the search for an old frame half a loop distance away gives up here.
+constexpr int kMaxStepFrames = 50;
+// Steps along the old path towards a query that every view sees ahead (or behind): 8 steps of
+// half a loop distance, 16 m with the KITTI radius.
+constexpr int kMaxExtensions = 8;
+// Bisections of a bracket: 3 narrow 8 frames to 1.
+constexpr int kMaxBisections = 3;
+
+}  // namespace
+
+const GeometricVerificationResult& LoopDetector::Impl::VerifyOldPair(FrameId a, FrameId b) const {
+  const auto key = std::make_pair(a, b);
+  auto it = old_pairs.find(key);
+  if (it != old_pairs.end()) return it->second;
+  // Memo bounded: a loop segment moves forward, so the oldest entries are the stale ones.
+  if (old_pairs.size() > 4096) old_pairs.clear();
+  return old_pairs
+      .emplace(key, walk_verifier.Verify(frame_features[a], database.direct_index(a), frame_features[b],
+                                         database.direct_index(b), intrinsics))
+      .first->second;
+}
+
+void LoopDetector::Impl::Localise(const BowVector& bow, const FeatureVector& fv, const Features& features,
+                                  DetectionResult* r) const {
+  const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
+  auto has_odometry = [&](std::int64_t f) { return odometry[static_cast<std::size_t>(f)].has_value(); };
+  auto centre_of = [&](std::int64_t f) { return odometry[static_cast<std::size_t>(f)]->centre; };
+  const std::int64_t candidate = r->candidate;
+  const bool metric = has_odometry(candidate);
+  // The next old frame from f in `direction`: half a loop distance away along the old path with
+  // odometry, localisation_step_frames without; f itself when there is none.
+  auto step = [&](std::int64_t f, int direction) {
+    if (!metric) return std::max<std::int64_t>(0, std::min<std::int64_t>(last, f + direction * options.localisation_step_frames));
+    std::int64_t g = f;
+    for (int k = 0; k < kMaxStepFrames; ++k) {
+      const std::int64_t next = g + direction;
+      if (next < 0 || next > last || !has_odometry(next)) break;
+      g = next;
+      if ((centre_of(g) - centre_of(f)).norm() >= 0.5 * options.max_loop_distance_m) break;
+    }
+    return g;
+  };
+  // Old frame f as a view in one frame: the odometry's world frame, or without odometry the
+  // candidate camera's, f at |f - candidate| steps (constant speed over a few steps) in the
+  // direction its own verification against the candidate gives. Nothing when f does not verify.
+  // Both cameras ride on the road: the localisation is in the ground plane (orthogonal to the
+  // candidate camera's up axis, -y in the camera convention). A bearing's vertical part is noise
+  // at these baselines (the translation direction is weakest across the facades' rows), and the
+  // heights of the old frames do not tell where along the road the query is.
+  const Eigen::Vector3d up = metric ? Eigen::Vector3d(odometry[static_cast<std::size_t>(candidate)]->rotation * -Eigen::Vector3d::UnitY())
+                                    : Eigen::Vector3d(-Eigen::Vector3d::UnitY());
+  auto flat = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d { return x - x.dot(up) * up; };
+  auto view_of = [&](std::int64_t f) -> std::optional<OldView> {
+    const GeometricVerificationResult* v = &r->verification;
+    GeometricVerificationResult w;
+    if (f != candidate) {
+      w = VerifyAgainst(features, fv, static_cast<FrameId>(f), PoseMode::kWalkStep);
+      ++r->candidates_verified;
+      if (!w.verified || !w.has_pose) return std::nullopt;
+      v = &w;
+    }
+    OldView view;
+    view.frame = f;
+    if (metric) {
+      if (!has_odometry(f)) return std::nullopt;
+      const OdometryPose& pose = *odometry[static_cast<std::size_t>(f)];
+      view.centre = pose.centre;
+      view.bearing = (pose.rotation * v->translation).normalized();
+    } else if (f == candidate) {
+      view.bearing = v->translation.normalized();
+    } else {
+      const GeometricVerificationResult& old = VerifyOldPair(static_cast<FrameId>(candidate), static_cast<FrameId>(f));
+      if (!old.verified || !old.has_pose) return std::nullopt;
+      const double steps = static_cast<double>(std::abs(f - candidate)) / options.localisation_step_frames;
+      view.centre = -(old.rotation.transpose() * old.translation).normalized() * steps;
+      view.bearing = (old.rotation.transpose() * v->translation).normalized();
+    }
+    view.centre = flat(view.centre);
+    view.bearing = flat(view.bearing);
+    // A bearing within 30 degrees of the vertical tells nothing in the ground plane.
+    if (view.bearing.norm() < 0.5) return std::nullopt;
+    view.bearing.normalize();
+    return view;
+  };
+
+  std::vector<OldView> views;
+  for (const std::int64_t f : {step(candidate, -1), candidate, step(candidate, 1)}) {
+    if (f == candidate && !views.empty() && views.back().frame == candidate) continue;
+    if (std::optional<OldView> v = view_of(f)) views.push_back(*v);
+  }
+  std::sort(views.begin(), views.end(), [](const OldView& a, const OldView& b) { return a.frame < b.frame; });
+  views.erase(std::unique(views.begin(), views.end(), [](const OldView& a, const OldView& b) { return a.frame == b.frame; }),
+              views.end());
+  // Direction of the old path: from the first view to the last, or the candidate camera's axis.
+  Eigen::Vector3d along = flat(metric ? Eigen::Vector3d(odometry[static_cast<std::size_t>(candidate)]->rotation * Eigen::Vector3d::UnitZ())
+                                      : Eigen::Vector3d::UnitZ());
+  if (views.size() >= 2 && (views.back().centre - views.front().centre).norm() > 1e-9)
+    along = (views.back().centre - views.front().centre).normalized();
+  // While every view sees the query ahead (behind), the old path has not reached it yet: on
+  // along the path until a view sees it behind (ahead), a frame does not verify, or the path ends.
+  auto ahead = [&](const OldView& v) { return v.bearing.dot(along) > 0.0; };
+  for (int k = 0; k < kMaxExtensions && !views.empty(); ++k) {
+    const bool any_ahead = std::any_of(views.begin(), views.end(), ahead);
+    const bool all_ahead = std::all_of(views.begin(), views.end(), ahead);
+    if (any_ahead && !all_ahead) break;
+    const int direction = all_ahead ? 1 : -1;
+    const std::int64_t end = all_ahead ? views.back().frame : views.front().frame;
+    const std::int64_t next = step(end, direction);
+    if (next == end) break;
+    std::optional<OldView> v = view_of(next);
+    if (!v) break;
+    if (all_ahead) views.push_back(*v); else views.insert(views.begin(), *v);
+  }
+  // The bracket: consecutive views, the first seeing the query ahead, the second behind.
+  internal::PathPrior prior;
+  prior.along = along.normalized();
+  for (const OldView& v : views) prior.centre += v.centre / static_cast<double>(views.size());
+  for (std::size_t i = 0; i + 1 < views.size(); ++i) {
+    if (!ahead(views[i]) || ahead(views[i + 1])) continue;
+    // Narrow the bracket by bisection down to neighbouring old frames: on the old path the rays
+    // tell nothing more, the bracket is where the query is.
+    for (int k = 0; k < kMaxBisections && views[i + 1].frame - views[i].frame > 1; ++k) {
+      std::optional<OldView> v = view_of((views[i].frame + views[i + 1].frame) / 2);
+      if (!v) break;
+      const bool mid_ahead = ahead(*v);
+      views.insert(views.begin() + static_cast<std::ptrdiff_t>(i) + 1, *v);
+      if (mid_ahead) ++i;
+    }
+    prior.bracketed = true;
+    prior.centre = 0.5 * (views[i].centre + views[i + 1].centre);
+    break;
+  }
+  const bool bracketed = prior.bracketed;
+  const internal::RayIntersection where = internal::IntersectRays(views, options.localisation_max_ray_error_deg, prior);
+  internal::NearestOnPath nearest;
+  if (where.localised) {
+    // The old path near the views: every frame's odometry centre, or without odometry the views'
+    // centres joined piecewise linearly (constant speed between them).
+    std::vector<std::pair<std::int64_t, Eigen::Vector3d>> path;
+    if (metric) {
+      for (std::int64_t f = std::max<std::int64_t>(0, views.front().frame - kPathSearchFrames);
+           f <= std::min<std::int64_t>(last, views.back().frame + kPathSearchFrames); ++f)
+        if (has_odometry(f)) path.emplace_back(f, flat(centre_of(f)));
+    } else {
+      for (std::size_t i = 0; i + 1 < views.size(); ++i)
+        for (std::int64_t f = views[i].frame; f < views[i + 1].frame; ++f) {
+          const double s = static_cast<double>(f - views[i].frame) / static_cast<double>(views[i + 1].frame - views[i].frame);
+          path.emplace_back(f, (1.0 - s) * views[i].centre + s * views[i + 1].centre);
+        }
+      path.emplace_back(views.back().frame, views.back().centre);
+    }
+    nearest = internal::NearestOldFrame(path, where.query);
+  }
+  r->localisation_views = where.views_used;
+  if (!where.localised) {
+    r->status = DetectionStatus::kNotLocalised;
+    return;
+  }
+  r->localisation_metric = metric;
+  r->loop_distance = nearest.frame_distance;
+  r->path_offset = nearest.path_distance;
+  // The match is the nearest old frame, with the full pose for the back end.
+  const std::int64_t match = nearest.frame;
+  if (match != r->candidate) {
+    GeometricVerificationResult v = VerifyAgainst(features, fv, static_cast<FrameId>(match), PoseMode::kFull);
+    ++r->candidates_verified;
+    if (v.verified) {
+      r->candidate = match;
+      r->verification = std::move(v);
+      r->score = database.vocabulary().Score(bow, database.bow(static_cast<FrameId>(match)));
+      r->nss = r->expected_score > 0 ? r->score / r->expected_score : r->score;
+    }
+  }
+  if (metric && r->loop_distance > options.max_loop_distance_m) {
+    r->status = DetectionStatus::kTooFar;
+    return;
+  }
+  r->status = DetectionStatus::kLoop;
+  r->match = r->candidate;
+}
+
+}  // namespace loopdetect
