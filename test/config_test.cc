@@ -84,6 +84,50 @@ TEST(Config, RelativePathsInTheFileAreRelativeToItsFolderAndOverridesToTheWorkin
   EXPECT_EQ(LoadRunConfig(Write(dir, "dataset:\n  root: /abs/path\n")).dataset.root, "/abs/path");
 }
 
+TEST(Config, OdometryKeysParseAndAppearInTheDump) {
+  test::TempDir dir;
+  const std::string path = Write(dir, "dataset:\n  root: /data\n  odometry_file: vo/odometry.txt\n  odometry_format: tum\n"
+                                      "odometry:\n  seed: 9\n  scale_error: 0.02\n  heading_drift_deg_per_m: 0.004\n"
+                                      "  heading_noise_deg_per_sqrt_m: 0.01\n  translation_noise_m_per_sqrt_m: 0.03\n");
+  const RunConfig c = LoadRunConfig(path);
+  EXPECT_EQ(c.dataset.odometry_file, dir.path() + "/vo/odometry.txt");  // relative to the config's folder
+  EXPECT_EQ(c.dataset.odometry_format, PoseFormat::kTum);
+  EXPECT_FALSE(c.dataset.simulate_odometry);
+  EXPECT_EQ(c.dataset.odometry_simulation.seed, 9u);
+  EXPECT_DOUBLE_EQ(c.dataset.odometry_simulation.scale_error, 0.02);
+  EXPECT_DOUBLE_EQ(c.dataset.odometry_simulation.heading_drift_deg_per_m, 0.004);
+  EXPECT_DOUBLE_EQ(c.dataset.odometry_simulation.heading_noise_deg_per_sqrt_m, 0.01);
+  EXPECT_DOUBLE_EQ(c.dataset.odometry_simulation.translation_noise_m_per_sqrt_m, 0.03);
+  const RunConfig simulated = MakeRunConfig({"dataset.root=/data", "odometry.simulate=true"});
+  EXPECT_TRUE(simulated.dataset.simulate_odometry);
+  EXPECT_TRUE(simulated.dataset.odometry_file.empty());
+  // Defaults in the dump, in their own section.
+  const std::string yaml = ConfigToYaml(RunConfig{});
+  EXPECT_NE(yaml.find("  odometry_file: \"\"\n  odometry_format: kitti\nodometry:\n  simulate: false\n  seed: 0\n"
+                      "  scale_error: 0.01\n"),
+            std::string::npos)
+      << yaml;
+  const RunConfig back = LoadRunConfig(Write(dir, ConfigToYaml(c)));
+  for (const std::string& key : ConfigKeys()) EXPECT_EQ(GetConfigValue(back, key), GetConfigValue(c, key)) << key;
+}
+
+TEST(Config, OdometryFileAndSimulationTogetherAndBadOdometryValuesAreErrors) {
+  test::TempDir dir;
+  const std::string path = Write(dir, "dataset:\n  root: /data\n  odometry_file: /vo.txt\n  odometry_format: csv\n"
+                                      "odometry:\n  simulate: true\n  scale_error: -0.1\n  heading_drift_deg_per_m: x\n");
+  try {
+    LoadRunConfig(path);
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("dataset: odometry_file and simulate_odometry (odometry.simulate) both give"), std::string::npos) << what;
+    EXPECT_NE(what.find("dataset: odometry_format must be kitti or tum"), std::string::npos) << what;
+    EXPECT_NE(what.find("odometry: scale_error must be >= 0"), std::string::npos) << what;
+    EXPECT_NE(what.find("line 8: odometry.heading_drift_deg_per_m: expected a finite number"), std::string::npos) << what;
+    EXPECT_EQ(e.problems().size(), 4u) << what;
+  }
+}
+
 TEST(Config, ShippedConfigsAreValid) {
   for (const char* name : {"kitti05.yaml", "stlucia.yaml", "newcollege.yaml", "sample.yaml"}) {
     EXPECT_NO_THROW(LoadRunConfig(std::string(LOOPDETECT_SOURCE_DIR) + "/config/" + name)) << name;

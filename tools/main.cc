@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   AddBenchCommand(app, &action);
   AddGtCommand(app, &action);
   AddRetrievalCommand(app, &action);
+  AddOdometryCommand(app, &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

@@ -36,6 +36,7 @@ struct VocabularyConfig {
 };
 
 struct RunConfig {
+  // Also holds the odometry: section (dataset.simulate_odometry, dataset.odometry_simulation).
   DatasetOptions dataset;
   FeatureExtractorOptions features;
   VocabularyConfig vocabulary;

@@ -28,6 +28,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "loopdetect/camera.h"
+#include "loopdetect/odometry_simulation.h"
 #include "loopdetect/pose_formats.h"
 
 namespace loopdetect {
@@ -49,6 +50,15 @@ struct Frame {
   // have none): what the relative pose of a detected loop is scored against.
   bool has_orientation = false;
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+  // Odometry (DatasetOptions::odometry_file, or simulated from the true pose with
+  // simulate_odometry): what a SLAM system would know of the frame's pose. Drifting, but locally
+  // metric; in the odometry's own world frame, which need not be the ground truth's. Nothing
+  // else in a Frame is derived from it, nor it from them (but by the explicit simulation).
+  bool has_odometry = false;
+  // Camera centre, metres, odometry world frame.
+  Eigen::Vector3d odometry_position = Eigen::Vector3d::Zero();
+  // Camera-to-world rotation, odometry world frame.
+  Eigen::Quaterniond odometry_orientation = Eigen::Quaterniond::Identity();
 };
 
 enum class DatasetType { kKitti, kNewCollege, kStLucia, kFolder, kVideo };
@@ -121,6 +131,25 @@ struct DatasetOptions {
   // otherwise the nearer of them when it lies within it, otherwise no position. Seconds.
   double pose_time_tolerance_s = 0.05;
 
+  // --- odometry (every dataset type) ------------------------------------------------------
+  // Odometry poses file, used as given (relative to the working directory); empty = none. Read
+  // for the frames' odometry only, never for the ground truth. kKitti: 12 numbers (camera-to-
+  // world 3x4) per line, pose k = the dataset's frame with Frame::index k (its full frame
+  // order, so start / stride / the New College side select among them); fewer poses than the
+  // dataset's last frame index + 1, a malformed line or a 3x3 block that is no rotation is a
+  // FormatError naming the file and line. kTum: matched by timestamp as poses_file is (needs real
+  // frame times; a frame without a pose within pose_time_tolerance_s gets no odometry, with a
+  // warning); a zero quaternion is an error. kCsv is refused (no orientation).
+  std::string odometry_file;
+  PoseFormat odometry_format = PoseFormat::kKitti;
+  // Without odometry_file: give the frames odometry simulated from their true poses (those with
+  // a position and an orientation: KITTI poses, TUM trajectories), see odometry_simulation.h.
+  // Simulated over the dataset's full frame order before the selection, so that frame k's
+  // odometry does not depend on start / stride and equals what `loopdetect odometry simulate`
+  // writes for the same poses and options. Setting both is an InvalidArgumentError.
+  bool simulate_odometry = false;
+  OdometrySimulationOptions odometry_simulation;
+
   // --- all datasets ------------------------------------------------------------------------
   // Time between frames when the dataset has no times (folder without times, New College, whose
   // images are triggered by distance, every 1.5 m, and carry no time; St. Lucia frames folder;
@@ -149,7 +178,7 @@ class VideoSource;
 
 class Dataset {
  public:
-  // Lists the frames and reads times, positions and calibration. IoError for missing files or
+  // Lists the frames and reads times, positions, odometry and calibration. IoError for missing files or
   // folders, FormatError for malformed content (file and line named), InvalidArgumentError for
   // bad options. Video: the file is read through once to count frames and get their times.
   static Dataset Open(const DatasetOptions& options);

@@ -145,6 +145,26 @@ std::vector<Binding> MakeBindings() {
   intrinsic("fy", &CameraIntrinsics::fy);
   intrinsic("cx", &CameraIntrinsics::cx);
   intrinsic("cy", &CameraIntrinsics::cy);
+  b.push_back(BindString("dataset.odometry_file", &RunConfig::dataset, &D::odometry_file));
+  b.push_back(Bind("dataset.odometry_format",
+                   [](RunConfig& c, const std::string& v) { c.dataset.odometry_format = ParsePoseFormat(Trim(v)); },
+                   [](const RunConfig& c) { return std::string(PoseFormatName(c.dataset.odometry_format)); }));
+  // odometry: simulated from the dataset's true poses (DatasetOptions::simulate_odometry)
+  b.push_back(BindBool("odometry.simulate", &RunConfig::dataset, &D::simulate_odometry));
+  b.push_back(Bind("odometry.seed", [](RunConfig& c, const std::string& v) {
+                     const long long s = ParseInteger(v);
+                     if (s < 0) throw InvalidArgumentError("seed must be >= 0");
+                     c.dataset.odometry_simulation.seed = static_cast<std::uint64_t>(s); },
+                   [](const RunConfig& c) { return std::to_string(c.dataset.odometry_simulation.seed); }));
+  auto odometry_real = [&](const std::string& name, double OdometrySimulationOptions::*field) {
+    b.push_back(Bind("odometry." + name,
+                     [field](RunConfig& c, const std::string& v) { c.dataset.odometry_simulation.*field = ParseReal(v); },
+                     [field](const RunConfig& c) { return FormatReal(c.dataset.odometry_simulation.*field); }));
+  };
+  odometry_real("scale_error", &OdometrySimulationOptions::scale_error);
+  odometry_real("heading_drift_deg_per_m", &OdometrySimulationOptions::heading_drift_deg_per_m);
+  odometry_real("heading_noise_deg_per_sqrt_m", &OdometrySimulationOptions::heading_noise_deg_per_sqrt_m);
+  odometry_real("translation_noise_m_per_sqrt_m", &OdometrySimulationOptions::translation_noise_m_per_sqrt_m);
   // features
   b.push_back(BindInt("features.num_features", &RunConfig::features, &F::num_features));
   b.push_back(BindNumber("features.scale_factor", &RunConfig::features, &F::scale_factor));
@@ -274,7 +294,7 @@ std::vector<Binding> MakeBindings() {
 // Keys holding a file or folder path (relative ones are resolved against the config's folder).
 bool IsPathKey(const std::string& key) {
   static const std::vector<std::string> kPathKeys = {"dataset.root", "dataset.poses_file", "dataset.times_file",
-                                                     "vocabulary.file", "ground_truth.pairs_file"};
+                                                     "dataset.odometry_file", "vocabulary.file", "ground_truth.pairs_file"};
   return std::find(kPathKeys.begin(), kPathKeys.end(), key) != kPathKeys.end();
 }
 
@@ -422,7 +442,12 @@ namespace {
 
 void AddRangeProblems(const RunConfig& config, std::vector<std::string>* out) {
   std::vector<std::string>& problems = *out;
-  AddCheckProblems("dataset", [&] { config.dataset.Check(); }, &problems);
+  AddCheckProblems("dataset", [&] {
+    DatasetOptions o = config.dataset;
+    o.odometry_simulation = OdometrySimulationOptions{};  // checked on its own below
+    o.Check();
+  }, &problems);
+  AddCheckProblems("odometry", [&] { config.dataset.odometry_simulation.Check(); }, &problems);
   AddCheckProblems("features", [&] { config.features.Check(); }, &problems);
   AddCheckProblems("vocabulary", [&] { config.vocabulary.train.Check(); }, &problems);
   if (config.vocabulary.train_step < 1) problems.push_back("vocabulary: train_step must be >= 1");

@@ -5,6 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "loopdetect/dataset/file_listing.h"
+#include "loopdetect/dataset/frame_annotation.h"
 #include "loopdetect/dataset/readers.h"
 #include "loopdetect/dataset/text_table.h"
 #include "loopdetect/dataset/video_source.h"
@@ -123,6 +124,17 @@ void DatasetOptions::Check() const {
   if (!uses_pose_and_times_files && !times_file.empty()) {
     errors += std::string(" times_file is read for kitti and folder datasets only, not ") + DatasetTypeName(type) + ";";
   }
+  if (odometry_format == PoseFormat::kCsv) {
+    errors += " odometry_format must be kitti or tum (CSV files carry no orientation);";
+  }
+  if (!odometry_file.empty() && simulate_odometry) {
+    errors += " odometry_file and simulate_odometry (odometry.simulate) both give the frames odometry (set only one);";
+  }
+  try {
+    odometry_simulation.Check();
+  } catch (const InvalidArgumentError& e) {
+    errors += std::string(" odometry_simulation: ") + e.what() + ";";
+  }
   if (type == DatasetType::kFolder) {
     if (timestamps_from_filenames && !times_file.empty()) {
       errors += " timestamps_from_filenames and times_file both give image times; choose one;";
@@ -145,6 +157,13 @@ Dataset Dataset::Open(const DatasetOptions& options) {
     case DatasetType::kStLucia: contents = internal::ReadStLucia(options); break;
     case DatasetType::kFolder: contents = internal::ReadImageFolder(options); break;
     case DatasetType::kVideo: contents = internal::ReadVideo(options); break;
+  }
+
+  // Before the selection: odometry pose k is the dataset's frame k, whatever start / stride pick.
+  if (!options.odometry_file.empty()) {
+    internal::AttachOdometry(options.odometry_file, options.odometry_format, options.pose_time_tolerance_s, &contents);
+  } else if (options.simulate_odometry) {
+    internal::SimulateFrameOdometry(options.odometry_simulation, &contents.frames);
   }
 
   Dataset dataset;

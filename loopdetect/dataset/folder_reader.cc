@@ -66,6 +66,7 @@ DatasetContents ReadImageFolder(const DatasetOptions& options) {
   } else if (!options.timestamps_from_filenames) {
     AssignSyntheticTimes(options.default_frame_interval_s, &contents.frames);
   }
+  contents.has_recorded_times = real_times;
   if (!options.poses_file.empty()) {
     AttachPoses(options.poses_file, options.pose_format, options.csv_columns, real_times, options.pose_time_tolerance_s,
                 frames_what, &contents);

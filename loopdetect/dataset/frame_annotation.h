@@ -28,4 +28,20 @@ void AssignPositionsByOrder(const std::vector<PoseSample>& samples, const std::s
 void AssignPositionsByTime(const std::vector<PoseSample>& samples, const std::string& path, double tolerance_s,
                            std::vector<Frame>* frames, std::vector<std::string>* warnings);
 
+// Frame with Frame::index k takes the odometry of samples[k] (the file's k-th pose). FormatError
+// "<path>:<line>: ..." when the file ends before the frames' largest index or a sample has no
+// orientation (a 3x3 block that is no rotation); a warning when there are more samples.
+void AssignOdometryByIndex(const std::vector<PoseSample>& samples, const std::string& path, std::vector<Frame>* frames,
+                           std::vector<std::string>* warnings);
+
+// Each frame takes the odometry at its timestamp, interpolated as AssignPositionsByTime does
+// (slerp for the orientation); a frame without a sample within tolerance_s gets none (a warning
+// counts them). FormatError "<path>:<line>: ..." for a sample without orientation.
+void AssignOdometryByTime(const std::vector<PoseSample>& samples, const std::string& path, double tolerance_s,
+                          std::vector<Frame>* frames, std::vector<std::string>* warnings);
+
+// Frames with a true position and orientation take odometry simulated from those poses, in
+// frame order (frames without one get none); InvalidArgumentError when no frame has both.
+void SimulateFrameOdometry(const OdometrySimulationOptions& options, std::vector<Frame>* frames);
+
 }  // namespace loopdetect::internal

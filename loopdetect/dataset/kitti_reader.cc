@@ -84,6 +84,7 @@ DatasetContents ReadKitti(const DatasetOptions& options) {
     contents.warnings.push_back(image_dir + ": holds " + std::to_string(present.size()) + " PNG images but " + times_path +
                                 " lists " + std::to_string(num_frames) + " frames; the others are ignored");
   }
+  contents.has_recorded_times = have_times;
   if (have_times) {
     AssignTimes(times, times_path, "KITTI frames", &contents.frames, &contents.warnings);
   } else {

@@ -65,6 +65,24 @@ void AttachPoses(const std::string& path, PoseFormat format, const CsvColumns& c
   AssignPositionsByTime(samples, path, tolerance_s, &contents->frames, &contents->warnings);
 }
 
+void AttachOdometry(const std::string& path, PoseFormat format, double tolerance_s, DatasetContents* contents) {
+  if (format != PoseFormat::kKitti && format != PoseFormat::kTum) {
+    throw InvalidArgumentError(path + ": odometry files are kitti or tum, not " + PoseFormatName(format));
+  }
+  RequireFile(path, std::string(PoseFormatName(format)) + " odometry");
+  const std::vector<PoseSample> samples = ReadPoses(path, format);
+  if (format == PoseFormat::kKitti) {
+    AssignOdometryByIndex(samples, path, &contents->frames, &contents->warnings);
+    return;
+  }
+  if (!contents->has_recorded_times) {
+    throw InvalidArgumentError(path + ": TUM odometry is matched to frames by time, but the frames have no recorded "
+                               "times; give a times file or timestamps_from_filenames, or KITTI odometry (one pose "
+                               "per frame)");
+  }
+  AssignOdometryByTime(samples, path, tolerance_s, &contents->frames, &contents->warnings);
+}
+
 DatasetContents ReadVideo(const DatasetOptions& options) {
   RequireFile(options.root, "video");
   return ReadVideoFrames(options.root, options.default_frame_interval_s);

@@ -16,7 +16,9 @@ struct DatasetContents {
   std::optional<CameraIntrinsics> intrinsics;
   std::vector<std::string> warnings;
   std::string video_path;  // non-empty when frames are decoded from this video
-  bool has_recorded_times = false;  // frame times come from the data, not default_frame_interval_s
+  // Frame times come from the data (times file, file names, video container), not from
+  // default_frame_interval_s: timestamped poses can be matched to them.
+  bool has_recorded_times = false;
 };
 
 DatasetContents ReadKitti(const DatasetOptions& options);
@@ -35,5 +37,9 @@ std::vector<Frame> ListImageFrames(const std::string& folder, const std::vector<
 // documents. `frames_what` describes where the frames came from, for messages.
 void AttachPoses(const std::string& path, PoseFormat format, const CsvColumns& columns, bool frames_have_real_times,
                  double tolerance_s, const std::string& frames_what, DatasetContents* contents);
+
+// Reads the odometry file (kKitti: pose k -> the frame with Frame::index k; kTum: by timestamp)
+// into the frames' odometry fields; see DatasetOptions::odometry_file for the errors.
+void AttachOdometry(const std::string& path, PoseFormat format, double tolerance_s, DatasetContents* contents);
 
 }  // namespace loopdetect::internal
