@@ -31,7 +31,7 @@ double ReplayWallMs(const RunConfig& config, const Dataset& dataset, const std::
   ProgressBar bar(pipelined ? "pipelined" : "sequential", dataset.size());
   for (std::size_t i = 0; i < dataset.size(); ++i) {
     FeaturePipeline::Item item = pipeline.Next(i);
-    RecordResult(detector, detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, item.ms), results);
+    RecordResult(detector, detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, FrameOdometry(dataset.frame(i)), item.ms), results);
     bar.Update(i + 1);
   }
   bar.Finish();

@@ -32,6 +32,12 @@ struct RunOutputs {
 // previous frame's pending loop as the detector did (confirmed or unconfirmed).
 void RecordResult(const LoopDetector& detector, DetectionResult result, std::vector<DetectionResult>* results);
 
+// The frame's odometry pose for LoopDetector::Process (nothing when the dataset has none).
+inline std::optional<OdometryPose> FrameOdometry(const Frame& frame) {
+  if (!frame.has_odometry) return std::nullopt;
+  return OdometryPose{frame.odometry_orientation, frame.odometry_position};
+}
+
 // Ground truth for the dataset as the config asks: the external pair list when given, else from
 // the poses when the dataset has positions, else none.
 std::optional<GroundTruth> BuildGroundTruth(const RunConfig& config, const Dataset& dataset, std::string* source);

@@ -179,7 +179,7 @@ int RunSweep(const SweepArgs& args) {
       LoopDetector detector(vocabulary, options, c.features, dataset.intrinsics());
       detector.UseReplayCache(replay);
       for (std::size_t i = 0; i < dataset.size(); ++i) {
-        RecordResult(detector, detector.Process((*features)[i], dataset.frame(i).timestamp_s), &results[s]);
+        RecordResult(detector, detector.Process((*features)[i], dataset.frame(i).timestamp_s, FrameOdometry(dataset.frame(i))), &results[s]);
         bar.Update(++frames_done);
       }
     }
