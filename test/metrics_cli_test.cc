@@ -104,8 +104,9 @@ TEST(MetricsCli, BandsAndPoseErrorsOfTheDemoAgreeWithARecomputationFromLoopsCsv)
   std::vector<std::string> header;
   const auto rows = ReadLoopsCsv(Slurp(dir.file("out/loops.csv")), &header);
   ASSERT_GE(header.size(), 25u);
-  const std::vector<std::string> tail(header.end() - 5, header.end());
-  EXPECT_EQ(tail, (std::vector<std::string>{"neighbour_inlier_ratio", "rotation_qw", "rotation_qx", "rotation_qy", "rotation_qz"}));
+  const std::vector<std::string> tail(header.end() - 8, header.end());
+  EXPECT_EQ(tail, (std::vector<std::string>{"neighbour_inlier_ratio", "rotation_qw", "rotation_qx", "rotation_qy", "rotation_qz",
+                                            "localisation_views", "loop_distance", "path_offset"}));
 
   // The ground truth as the README states it: 4 m, 10 s, 25 m driven.
   const std::vector<Pose> poses = ReadKittiPoses(root + "/poses/00.txt");
