@@ -76,6 +76,7 @@ void LoopDetector::Impl::Localise(const BowVector& bow, const FeatureVector& fv,
   auto view_of = [&](std::int64_t f) -> std::optional<OldView> {
     const GeometricVerificationResult* v = &r->verification;
     GeometricVerificationResult w;
+    if (f == candidate && !v->has_pose) return std::nullopt;
     if (f != candidate) {
       w = VerifyAgainst(features, fv, static_cast<FrameId>(f), PoseMode::kWalkStep);
       ++r->candidates_verified;

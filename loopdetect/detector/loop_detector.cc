@@ -217,10 +217,10 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
       r->verification = VerifyAgainst(features, fv, static_cast<FrameId>(r->candidate), PoseMode::kFull);
     if (!r->verification.verified) {
       r->status = DetectionStatus::kFailedGeometry;
-    } else if (!r->verification.has_pose) {
+    } else if (!intrinsics || !options.verification.estimate_pose) {
       r->status = DetectionStatus::kNotLocalised;
     } else {
-      Localise(bow, fv, features, r);
+      Localise(bow, fv, features, r);  // a candidate without a pose is no view, its neighbours may be
     }
     return;
   }
