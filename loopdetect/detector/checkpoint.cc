@@ -204,7 +204,7 @@ LoopDetector LoopDetector::Load(const std::string& path, std::shared_ptr<const V
     OdometryPose pose;
     in.GetBytes(pose.rotation.coeffs().data(), sizeof(double) * 4);
     in.GetBytes(pose.centre.data(), sizeof(double) * 3);
-    if (!pose.centre.allFinite() || !pose.rotation.coeffs().allFinite() || std::abs(pose.rotation.norm() - 1.0) > 1e-6)
+    if (!internal::IsValidOdometryPose(pose))
       in.Fail("frame " + std::to_string(f) + ": invalid odometry pose");
     d.odometry.push_back(has_odometry ? std::optional<OdometryPose>(pose) : std::nullopt);
   }

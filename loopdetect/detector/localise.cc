@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <map>
 #include <utility>
 #include <vector>
 
@@ -107,14 +106,12 @@ void LoopDetector::Impl::Localise(const BowVector& bow, const FeatureVector& fv,
     return view;
   };
 
+  // Views in frame order (a step at the end of the old path returns the candidate itself).
+  std::vector<std::int64_t> frames = {step(candidate, -1), candidate, step(candidate, 1)};
+  frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
   std::vector<OldView> views;
-  for (const std::int64_t f : {step(candidate, -1), candidate, step(candidate, 1)}) {
-    if (f == candidate && !views.empty() && views.back().frame == candidate) continue;
+  for (const std::int64_t f : frames)
     if (std::optional<OldView> v = view_of(f)) views.push_back(*v);
-  }
-  std::sort(views.begin(), views.end(), [](const OldView& a, const OldView& b) { return a.frame < b.frame; });
-  views.erase(std::unique(views.begin(), views.end(), [](const OldView& a, const OldView& b) { return a.frame == b.frame; }),
-              views.end());
   // Direction of the old path: from the first view to the last, or the candidate camera's axis.
   Eigen::Vector3d along = flat(metric ? Eigen::Vector3d(odometry[static_cast<std::size_t>(candidate)]->rotation * Eigen::Vector3d::UnitZ())
                                       : Eigen::Vector3d::UnitZ());
@@ -154,7 +151,6 @@ void LoopDetector::Impl::Localise(const BowVector& bow, const FeatureVector& fv,
     prior.centre = 0.5 * (views[i].centre + views[i + 1].centre);
     break;
   }
-  const bool bracketed = prior.bracketed;
   const internal::RayIntersection where = internal::IntersectRays(views, options.localisation_max_ray_error_deg, prior);
   internal::NearestOnPath nearest;
   if (where.localised) {

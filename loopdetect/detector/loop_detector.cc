@@ -367,8 +367,7 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
 DetectionResult LoopDetector::Process(Features features, double timestamp_s, const std::optional<OdometryPose>& odometry,
                                       double features_ms) {
   Impl& d = *impl_;
-  if (odometry && !(odometry->centre.allFinite() && odometry->rotation.coeffs().allFinite() &&
-                    std::abs(odometry->rotation.norm() - 1.0) < 1e-6))
+  if (odometry && !internal::IsValidOdometryPose(*odometry))
     throw InvalidArgumentError("odometry pose must be finite with a unit quaternion");
   if (features.keypoints.size() != features.descriptors.size())
     throw InvalidArgumentError("Features with " + std::to_string(features.keypoints.size()) + " keypoints and " +

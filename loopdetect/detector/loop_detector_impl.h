@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <optional>
 #include <utility>
@@ -21,6 +22,11 @@ inline GeometricVerificationOptions WalkVerificationOptions(const LoopDetectorOp
 }
 
 namespace internal {
+// A pose Process() accepts and a checkpoint may hold: finite, with a unit quaternion.
+inline bool IsValidOdometryPose(const OdometryPose& pose) {
+  return pose.centre.allFinite() && pose.rotation.coeffs().allFinite() && std::abs(pose.rotation.norm() - 1.0) < 1e-6;
+}
+
 // Median image distance between the two keypoints of each inlier of `v`, pixels (-1 without
 // inliers); with a pose and intrinsics, after removing the rotation.
 double MedianInlierFlow(const GeometricVerificationResult& v, const Features& query, const Features& match,
