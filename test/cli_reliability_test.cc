@@ -158,7 +158,7 @@ TEST(CliCheckpoint, ResumeRefusesAnotherConfigurationAMissingCheckpointAndAnothe
   ASSERT_EQ(RunCli("vocab train --images " + root + "/sequences/00/image_0 --k 4 --levels 3 --out " + out + "/vocabulary.ldv").exit_code, 0);
   o = RunCli("run --config " + config + " --out " + out + " --resume");
   EXPECT_EQ(o.exit_code, 1) << o.output;
-  EXPECT_TRUE(Has(o, out + "/checkpoint.ldck: database built with another vocabulary")) << o.output;
+  EXPECT_TRUE(Has(o, out + "/checkpoint.ldck: made by another index (saved: 'vocabulary_tree vocabulary=")) << o.output;
   EXPECT_EQ(Slurp(out + "/checkpoint.ldck"), checkpoint);  // a refused resume changes nothing
 }
 

@@ -156,7 +156,7 @@ TEST_F(DecisionChain, NoFeatures) {
   EXPECT_NEAR(r3.score, 1.0, kExact);
   EXPECT_EQ(r3.expected_score, 0.0);
   EXPECT_EQ(detector.num_frames(), 4u);
-  EXPECT_EQ(detector.database().size(), 4u);
+  EXPECT_EQ(detector.index().size(), 4u);
 }
 
 // Six identical frames 0.5 s apart: a frame is eligible only when strictly older than

@@ -14,6 +14,7 @@
 #include "loopdetect/ground_truth.h"
 #include "loopdetect/metrics.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
+#include "loopdetect/vocabulary_tree_index.h"
 #include "test/fixture_util.h"
 #include "test/test_util.h"
 
@@ -239,7 +240,7 @@ TEST(LoopDetector, CheckpointOfAnotherVocabularyIsRefused) {
   vo.levels = 3;
   auto other = std::make_shared<Vocabulary>(Vocabulary::Train({Demo().features[0].descriptors}, vo));
   EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(dir.file("state.ldck"), other, DemoOptions()); },
-                                            {dir.file("state.ldck") + ": database built with another vocabulary (checksum "}));
+                                            {dir.file("state.ldck") + ": made by another index (saved: 'vocabulary_tree vocabulary="}));
 }
 
 // A checkpoint is trusted input for the next detections and for the tool's outputs (which index
@@ -262,22 +263,23 @@ TEST(LoopDetector, CheckpointsWithImpossibleStatesAreRefused) {
     test::WriteText(dir.file("bad.ldck"), s);
     return dir.file("bad.ldck");
   };
-  // header 12 + database 60 + frame count 8 + frame 32 + its odometry 57 (flag, quaternion,
-  // centre) + previous bag 16 = 185: the window.
+  // header 12 + index description (8 + its length) + database 60 + frame count 8 + frame 32 + its
+  // odometry 57 (flag, quaternion, centre) + previous bag 16 = 185 + d: the window.
+  const std::size_t d = 8 + VocabularyTreeIndex(vocabulary, 1).Description().size();
   const std::int32_t huge = 0x7fffffff;
-  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(185, &huge, 4), vocabulary, options); },
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(185 + d, &huge, 4), vocabulary, options); },
                                             {"invalid temporal window state"}));
-  // An odometry quaternion that is not a rotation (the frame's odometry starts at 12+60+8+32 = 112).
+  // An odometry quaternion that is not a rotation (the frame's odometry starts at 12+60+8+32 = 112 + d).
   const double two = 2.0;
-  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(113, &two, 8), vocabulary, options); },
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(113 + d, &two, 8), vocabulary, options); },
                                             {"frame 0: invalid odometry pose"}));
-  // + window 16 + result count 8 = 209: the first result (status, query, time, match).
+  // + window 16 + result count 8 = 209 + d: the first result (status, query, time, match).
   const std::int32_t loop = 0;
   const std::int64_t match = 5;
   std::string s = good;
-  std::memcpy(s.data() + 209, &loop, 4);
-  std::memcpy(s.data() + 225, &match, 8);
-  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(0, s.data(), 229), vocabulary, options); },
+  std::memcpy(s.data() + 209 + d, &loop, 4);
+  std::memcpy(s.data() + 225 + d, &match, 8);
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(0, s.data(), 229 + d), vocabulary, options); },
                                             {"result of frame 0: frame numbers out of range"}));
   EXPECT_EQ(LoopDetector::Load(patched(0, good.data(), 8), vocabulary, options).num_frames(), 1u);  // the layout is right
 }

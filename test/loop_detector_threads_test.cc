@@ -68,7 +68,7 @@ TEST(LoopDetectorThreads, TwoReadersSeeConsistentResultsWhileOneThreadAddsFrames
   const DetectorStats s = detector.stats();
   EXPECT_EQ(s.frames, frames);
   EXPECT_GT(s.loops, 10u);  // the revisits close loops: the readers saw verification results
-  EXPECT_EQ(s.postings, detector.database().num_postings());
+  EXPECT_EQ(s.postings, detector.index().num_entries());
   EXPECT_EQ(LoopDetector::Load(dir.file("state.ldck"), vocabulary, options).num_frames(), frames);
 }
 

@@ -22,6 +22,7 @@
 
 #include "loopdetect/camera.h"
 #include "loopdetect/database.h"
+#include "loopdetect/place_index.h"
 #include "loopdetect/features.h"
 #include "loopdetect/geometric_verification.h"
 #include "loopdetect/islands.h"
@@ -242,7 +243,12 @@ ReplayCacheStats GetReplayCacheStats(ReplayCache& cache);
 
 class LoopDetector {
  public:
+  // On the vocabulary tree (the Database of `vocabulary`, direct index at
+  // options.direct_index_levels_up).
   LoopDetector(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& options,
+               const FeatureExtractorOptions& feature_options = {}, std::optional<CameraIntrinsics> intrinsics = std::nullopt);
+  // On any place index (empty; the detector owns it from here on).
+  LoopDetector(std::unique_ptr<PlaceIndex> index, const LoopDetectorOptions& options,
                const FeatureExtractorOptions& feature_options = {}, std::optional<CameraIntrinsics> intrinsics = std::nullopt);
   ~LoopDetector();
   LoopDetector(LoopDetector&&) noexcept;
@@ -264,11 +270,16 @@ class LoopDetector {
   std::vector<DetectionResult> loops() const;
   DetectorStats stats() const;
 
-  // Checkpoint: database, features, temporal window, results. Loading and continuing gives exactly
-  // the results of a run that never stopped. Atomic write. Load refuses another vocabulary.
+  // Checkpoint: index, features, temporal window, results. Loading and continuing gives exactly
+  // the results of a run that never stopped. Atomic write. Load refuses a checkpoint made by
+  // another index (method, parameters or vocabulary): FormatError naming both.
   void Save(const std::string& path) const;
   static LoopDetector Load(const std::string& path, std::shared_ptr<const Vocabulary> vocabulary,
                            const LoopDetectorOptions& options, const FeatureExtractorOptions& feature_options = {},
+                           std::optional<CameraIntrinsics> intrinsics = std::nullopt);
+  // ... into `index` (empty, made with the options of the saved one).
+  static LoopDetector Load(const std::string& path, std::unique_ptr<PlaceIndex> index, const LoopDetectorOptions& options,
+                           const FeatureExtractorOptions& feature_options = {},
                            std::optional<CameraIntrinsics> intrinsics = std::nullopt);
 
   // Shares bags of words, query results and verifications with other detectors that process
@@ -278,7 +289,7 @@ class LoopDetector {
   void UseReplayCache(std::shared_ptr<ReplayCache> cache);
 
   const LoopDetectorOptions& options() const;
-  const Database& database() const;
+  const PlaceIndex& index() const;
   const Features& features(FrameId frame) const;
 
  private:

@@ -67,6 +67,9 @@ class PlaceIndex {
   virtual FeatureVector Groups(FrameId frame) const = 0;
 
   virtual std::size_t size() const = 0;
+  // Entries the index holds, what its memory and query cost grow with (postings of an inverted
+  // index, descriptors of a tree).
+  virtual std::size_t num_entries() const = 0;
   // Bytes held by the index (postings, trees, stored descriptors), approximately.
   virtual std::size_t MemoryBytes() const = 0;
 

@@ -1,6 +1,6 @@
 // LoopDetector checkpoints: everything Process() depends on, so that a run loaded from a
 // checkpoint continues exactly as if it had never stopped.
-//   magic "LDCKPT\r\n", version, database body, per frame (timestamp, keypoints, descriptors),
+//   magic "LDCKPT\r\n", version, index (its description, then its body), per frame (timestamp, keypoints, descriptors),
 //   the previous frame's bag of words (full precision), the temporal window, every result.
 #include <cmath>
 #include <type_traits>
@@ -9,13 +9,15 @@
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/detector/loop_detector_impl.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/vocabulary_tree_index.h"
 
 namespace loopdetect {
 namespace {
 
 const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
-// 2: DetectionResult::confirmed_frame, neighbour_inlier_ratio; 3: odometry, localisation fields
-constexpr std::uint32_t kCheckpointVersion = 3;
+// 2: DetectionResult::confirmed_frame, neighbour_inlier_ratio; 3: odometry, localisation fields;
+// 4: any place index, led by its description
+constexpr std::uint32_t kCheckpointVersion = 4;
 
 static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
 static_assert(std::is_trivially_copyable<FeatureMatch>::value, "matches are written raw");
@@ -143,7 +145,7 @@ void CheckResult(const DetectionResult& r, FrameId f, const std::vector<double>&
 void LoopDetector::Save(const std::string& path) const {
   const Impl& d = *impl_;
   internal::BinaryWriter out;
-  d.database.Serialize(&out);
+  d.index->Serialize(&out);
   out.Put<std::uint64_t>(d.frame_features.size());
   for (std::size_t f = 0; f < d.frame_features.size(); ++f) {
     out.Put(d.timestamps[f]);
@@ -160,7 +162,7 @@ void LoopDetector::Save(const std::string& path) const {
   // Word and weight arrays apart: BowEntry has padding bytes, which would make files differ.
   std::vector<WordId> words;
   std::vector<double> weights;
-  for (const BowEntry& e : d.last_bow.entries) {
+  for (const BowEntry& e : d.last.bow.entries) {
     words.push_back(e.word);
     weights.push_back(e.weight);
   }
@@ -178,16 +180,19 @@ void LoopDetector::Save(const std::string& path) const {
 LoopDetector LoopDetector::Load(const std::string& path, std::shared_ptr<const Vocabulary> vocabulary,
                                 const LoopDetectorOptions& options, const FeatureExtractorOptions& feature_options,
                                 std::optional<CameraIntrinsics> intrinsics) {
+  return Load(path, internal::MakeTreeIndex(std::move(vocabulary), options), options, feature_options, intrinsics);
+}
+
+LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIndex> index, const LoopDetectorOptions& options,
+                                const FeatureExtractorOptions& feature_options, std::optional<CameraIntrinsics> intrinsics) {
   const std::string content = internal::ReadFile(path);
   internal::BinaryReader in = internal::OpenSealedFile(content, path, kCheckpointMagic, kCheckpointVersion, "checkpoint");
-  LoopDetector detector(vocabulary, options, feature_options, intrinsics);
+  LoopDetector detector(std::move(index), options, feature_options, intrinsics);
   Impl& d = *detector.impl_;
-  d.database = Database::Deserialize(&in, vocabulary);
-  if (d.database.direct_index_levels_up() != options.direct_index_levels_up)
-    in.Fail("checkpoint has direct index level " + std::to_string(d.database.direct_index_levels_up()) +
-            ", the options ask for " + std::to_string(options.direct_index_levels_up));
+  d.index->Deserialize(&in);
+  const auto* tree = dynamic_cast<const VocabularyTreeIndex*>(d.index.get());
   const auto frames = in.Get<std::uint64_t>();
-  if (frames != d.database.size()) in.Fail("frame count differs from the database's");
+  if (frames != d.index->size()) in.Fail("frame count differs from the index's");
   for (std::uint64_t f = 0; f < frames; ++f) {
     d.timestamps.push_back(in.Get<double>());
     if (f > 0 && !(d.timestamps[f] >= d.timestamps[f - 1])) in.Fail("timestamps decrease at frame " + std::to_string(f));
@@ -197,8 +202,8 @@ LoopDetector LoopDetector::Load(const std::string& path, std::shared_ptr<const V
     features.keypoints = in.GetVector<Keypoint>();
     features.descriptors = in.GetVector<Descriptor256>();
     if (features.keypoints.size() != features.descriptors.size()) in.Fail("frame " + std::to_string(f) + ": keypoints and descriptors differ in number");
-    for (std::uint32_t index : d.database.direct_index(static_cast<FrameId>(f)).feature_indices)
-      if (index >= features.size()) in.Fail("frame " + std::to_string(f) + ": direct index names a missing feature");
+    for (std::uint32_t i : d.index->Groups(static_cast<FrameId>(f)).feature_indices)
+      if (i >= features.size()) in.Fail("frame " + std::to_string(f) + ": direct index names a missing feature");
     d.frame_features.push_back(std::move(features));
     const bool has_odometry = in.Get<std::uint8_t>() != 0;
     OdometryPose pose;
@@ -212,9 +217,12 @@ LoopDetector LoopDetector::Load(const std::string& path, std::shared_ptr<const V
   const auto weights = in.GetVector<double>();
   if (words.size() != weights.size()) in.Fail("previous bag of words is inconsistent");
   for (std::size_t i = 0; i < words.size(); ++i) {
-    if (words[i] >= vocabulary->num_words()) in.Fail("previous bag of words names an unknown word");
-    d.last_bow.entries.push_back({words[i], weights[i]});
+    if (tree && words[i] >= tree->database().vocabulary().num_words()) in.Fail("previous bag of words names an unknown word");
+    if (i > 0 && !(words[i] > words[i - 1])) in.Fail("previous bag of words is not sorted");
+    d.last.bow.entries.push_back({words[i], weights[i]});
   }
+  // Methods that score descriptors (hbst) score against the previous frame's.
+  if (frames > 0) d.last.descriptors = d.frame_features.back().descriptors;
   // The window drives the next detections (entries are incremented): only a state that
   // processing can reach is accepted.
   const auto window = in.Get<TemporalWindow::State>();
@@ -229,7 +237,7 @@ LoopDetector LoopDetector::Load(const std::string& path, std::shared_ptr<const V
     CheckResult(d.results.back(), static_cast<FrameId>(f), d.timestamps, d.frame_features, &in);
     d.num_loops += d.results.back().status == DetectionStatus::kLoop;
   }
-  d.num_postings = d.database.num_postings();
+  d.num_postings = d.index->num_entries();
   if (in.remaining() != 0) in.Fail("trailing bytes after the checkpoint");
   return detector;
 }

@@ -37,12 +37,11 @@ const GeometricVerificationResult& LoopDetector::Impl::VerifyOldPair(FrameId a, 
   // Memo bounded: a loop segment moves forward, so the oldest entries are the stale ones.
   if (old_pairs.size() > 4096) old_pairs.clear();
   return old_pairs
-      .emplace(key, walk_verifier.Verify(frame_features[a], database.direct_index(a), frame_features[b],
-                                         database.direct_index(b), intrinsics))
+      .emplace(key, walk_verifier.Verify(frame_features[a], index->Groups(a), frame_features[b], index->Groups(b), intrinsics))
       .first->second;
 }
 
-void LoopDetector::Impl::Localise(const BowVector& bow, const FeatureVector& fv, const Features& features,
+void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& features,
                                   DetectionResult* r) const {
   const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
   auto has_odometry = [&](std::int64_t f) { return odometry[static_cast<std::size_t>(f)].has_value(); };
@@ -77,7 +76,7 @@ void LoopDetector::Impl::Localise(const BowVector& bow, const FeatureVector& fv,
     GeometricVerificationResult w;
     if (f == candidate && !v->has_pose) return std::nullopt;
     if (f != candidate) {
-      w = VerifyAgainst(features, fv, static_cast<FrameId>(f), PoseMode::kWalkStep);
+      w = VerifyAgainst(features, query.groups, static_cast<FrameId>(f), PoseMode::kWalkStep);
       ++r->candidates_verified;
       if (!w.verified || !w.has_pose) return std::nullopt;
       v = &w;
@@ -182,12 +181,12 @@ void LoopDetector::Impl::Localise(const BowVector& bow, const FeatureVector& fv,
   // The match is the nearest old frame, with the full pose for the back end.
   const std::int64_t match = nearest.frame;
   if (match != r->candidate) {
-    GeometricVerificationResult v = VerifyAgainst(features, fv, static_cast<FrameId>(match), PoseMode::kFull);
+    GeometricVerificationResult v = VerifyAgainst(features, query.groups, static_cast<FrameId>(match), PoseMode::kFull);
     ++r->candidates_verified;
     if (v.verified) {
       r->candidate = match;
       r->verification = std::move(v);
-      r->score = database.vocabulary().Score(bow, database.bow(static_cast<FrameId>(match)));
+      r->score = index->ScoreAdded(query, static_cast<FrameId>(match));
       r->nss = r->expected_score > 0 ? r->score / r->expected_score : r->score;
     }
   }

@@ -17,6 +17,7 @@
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/vocabulary_tree_index.h"
 
 namespace loopdetect {
 namespace internal {
@@ -121,8 +122,7 @@ void LoopDetectorOptions::Check() const {
   verification.Check();
 }
 
-void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, const Features& features,
-                                DetectionResult* r) {
+void LoopDetector::Impl::Detect(const IndexedFrame& frame, const Features& features, DetectionResult* r) {
   if (features.empty()) {  // nothing to query with (it would find nothing): said as such
     r->status = DetectionStatus::kNoFeatures;
     return;
@@ -134,7 +134,7 @@ void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, c
     return;
   }
   auto start = std::chrono::steady_clock::now();
-  std::vector<QueryResult> matches = CachedQuery(bow, last);
+  std::vector<QueryResult> matches = CachedQuery(frame, last);
   r->times.query_ms = internal::MillisecondsSince(start);
   if (matches.empty()) {
     r->status = DetectionStatus::kNoDatabaseResults;
@@ -150,7 +150,7 @@ void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, c
   r->nss = matches.front().score;
   double factor = 1.0;
   if (options.use_nss) {
-    factor = database.vocabulary().Score(bow, last_bow);
+    factor = index->Score(frame, this->last);
     r->expected_score = factor;
     if (factor < options.min_nss_factor) return stop(DetectionStatus::kLowExpectedScore);
     r->nss = r->score / factor;
@@ -173,12 +173,13 @@ void LoopDetector::Impl::Detect(const BowVector& bow, const FeatureVector& fv, c
   if (r->consistent_entries <= options.k) return stop(DetectionStatus::kNoTemporalConsistency);
   r->times.islands_ms = internal::MillisecondsSince(start);
   start = std::chrono::steady_clock::now();
-  VerifyIsland(*island, bow, fv, features, factor, r);
+  VerifyIsland(*island, frame, features, factor, r);
   r->times.verification_ms = internal::MillisecondsSince(start);
 }
 
-void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow, const FeatureVector& fv, const Features& features,
-                                      double factor, DetectionResult* r) {
+void LoopDetector::Impl::VerifyIsland(const Island& island, const IndexedFrame& frame, const Features& features, double factor,
+                                      DetectionResult* r) {
+  const FeatureVector& fv = frame.groups;
   // Candidates: the island's best frame first, then the next best scores.
   std::vector<QueryResult> candidates = island.members;
   std::stable_sort(candidates.begin(), candidates.end(), [](const QueryResult& a, const QueryResult& b) {
@@ -220,14 +221,14 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const BowVector& bow
     } else if (!intrinsics || !options.verification.estimate_pose) {
       r->status = DetectionStatus::kNotLocalised;
     } else {
-      Localise(bow, fv, features, r);  // a candidate without a pose is no view, its neighbours may be
+      Localise(frame, features, r);  // a candidate without a pose is no view, its neighbours may be
     }
     return;
   }
   if (r->verification.verified && intrinsics && options.verification.estimate_pose) {
     const auto match = static_cast<FrameId>(r->candidate);
     r->verification = VerifyAgainst(features, fv, match, PoseMode::kFull);
-    if (r->verification.verified && options.pose_walk_steps > 0 && !PoseWalk(bow, fv, features, r)) {
+    if (r->verification.verified && options.pose_walk_steps > 0 && !PoseWalk(frame, features, r)) {
       r->status = DetectionStatus::kFailedGeometry;
       return;
     }
@@ -261,11 +262,11 @@ GeometricVerificationResult LoopDetector::Impl::VerifyAgainst(const Features& fe
                                                                FrameId candidate, PoseMode mode) const {
   const std::optional<CameraIntrinsics> k = mode == PoseMode::kNone ? std::nullopt : intrinsics;
   const GeometricVerifier& v = mode == PoseMode::kWalkStep ? walk_verifier : verifier;
-  auto verify = [&] { return v.Verify(features, fv, frame_features[candidate], database.direct_index(candidate), k); };
+  auto verify = [&] { return v.Verify(features, fv, frame_features[candidate], index->Groups(candidate), k); };
   if (!replay) return verify();
-  const auto query = static_cast<FrameId>(database.size());  // the frame being processed
+  const auto query = static_cast<FrameId>(index->size());  // the frame being processed
   const std::string& options_key = mode == PoseMode::kWalkStep ? walk_verification_key : verification_key;
-  const auto key = std::make_tuple(options_key, options.direct_index_levels_up, query, candidate, k.has_value());
+  const auto key = std::make_tuple(options_key, query, candidate, k.has_value());
   {
     std::lock_guard<std::mutex> lock(replay->mutex);
     auto it = replay->verifications.find(key);
@@ -280,40 +281,38 @@ GeometricVerificationResult LoopDetector::Impl::VerifyAgainst(const Features& fe
   return result;
 }
 
-std::vector<QueryResult> LoopDetector::Impl::CachedQuery(const BowVector& bow, std::int64_t last) const {
-  if (!replay) return database.Query(bow, options.max_db_results, last);
-  const auto key = std::make_tuple(static_cast<FrameId>(database.size()), options.max_db_results, last);
+std::vector<QueryResult> LoopDetector::Impl::CachedQuery(const IndexedFrame& frame, std::int64_t last) const {
+  if (!replay) return index->Query(frame, options.max_db_results, last);
+  const auto key = std::make_tuple(index_key, static_cast<FrameId>(index->size()), options.max_db_results, last);
   {
     std::lock_guard<std::mutex> lock(replay->mutex);
     auto it = replay->queries.find(key);
     if (it != replay->queries.end()) return it->second;
   }
-  auto results = database.Query(bow, options.max_db_results, last);
+  auto results = index->Query(frame, options.max_db_results, last);
   std::lock_guard<std::mutex> lock(replay->mutex);
   replay->queries.emplace(key, results);
   return results;
 }
 
-void LoopDetector::Impl::CachedTransform(const Features& features, BowVector* bow, FeatureVector* fv) const {
-  const int level = options.direct_index_levels_up;
-  if (!replay) return database.vocabulary().Transform(features.descriptors, level, bow, fv);
-  const std::size_t frame = database.size();
+IndexedFrame LoopDetector::Impl::CachedDescribe(const Features& features) const {
+  if (!replay) return index->Describe(features.descriptors);
+  const std::size_t frame = index->size();
   const std::uint64_t hash = DescriptorHash(features);
   {
     std::lock_guard<std::mutex> lock(replay->mutex);
-    auto& cached = replay->transforms[level];
+    auto& cached = replay->transforms[index_key];
     if (frame < cached.size()) {
       if (cached[frame].descriptor_hash != hash)
         throw InvalidArgumentError("replay cache: frame " + std::to_string(frame) + " differs from the frame cached before");
-      *bow = cached[frame].bow;
-      *fv = cached[frame].direct_index;
-      return;
+      return cached[frame].frame;
     }
   }
-  database.vocabulary().Transform(features.descriptors, level, bow, fv);
+  IndexedFrame described = index->Describe(features.descriptors);
   std::lock_guard<std::mutex> lock(replay->mutex);
-  auto& cached = replay->transforms[level];
-  if (frame == cached.size()) cached.push_back({hash, *bow, *fv});
+  auto& cached = replay->transforms[index_key];
+  if (frame == cached.size()) cached.push_back({hash, described});
+  return described;
 }
 
 // Every option that can change a verification's result (num_threads cannot).
@@ -338,16 +337,32 @@ ReplayCacheStats GetReplayCacheStats(ReplayCache& cache) {
 
 void LoopDetector::UseReplayCache(std::shared_ptr<ReplayCache> cache) {
   impl_->replay = std::move(cache);
-  const std::string vocabulary = "|" + std::to_string(impl_->database.vocabulary().checksum());
-  impl_->verification_key = VerificationKey(impl_->options.verification) + vocabulary;
-  impl_->walk_verification_key = VerificationKey(WalkVerificationOptions(impl_->options)) + vocabulary;
+  const std::string index = "|" + impl_->index_key;
+  impl_->verification_key = VerificationKey(impl_->options.verification) + index;
+  impl_->walk_verification_key = VerificationKey(WalkVerificationOptions(impl_->options)) + index;
 }
+
+namespace internal {
+std::unique_ptr<PlaceIndex> MakeTreeIndex(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& options) {
+  options.Check();  // option errors first, as for any index
+  if (!vocabulary || vocabulary->empty()) throw InvalidArgumentError("LoopDetector needs a non-empty vocabulary");
+  if (options.direct_index_levels_up >= vocabulary->levels())
+    throw InvalidArgumentError("direct_index_levels_up must be below the vocabulary depth");
+  return std::make_unique<VocabularyTreeIndex>(std::move(vocabulary), options.direct_index_levels_up);
+}
+}  // namespace internal
 
 LoopDetector::LoopDetector(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& options,
                            const FeatureExtractorOptions& feature_options, std::optional<CameraIntrinsics> intrinsics)
-    : impl_(std::make_unique<Impl>(std::move(vocabulary), options, feature_options, intrinsics)) {
-  if (options.direct_index_levels_up >= impl_->database.vocabulary().levels())
-    throw InvalidArgumentError("direct_index_levels_up must be below the vocabulary depth");
+    : LoopDetector(internal::MakeTreeIndex(std::move(vocabulary), options), options, feature_options,
+                   intrinsics) {}
+
+LoopDetector::LoopDetector(std::unique_ptr<PlaceIndex> index, const LoopDetectorOptions& options,
+                           const FeatureExtractorOptions& feature_options, std::optional<CameraIntrinsics> intrinsics) {
+  if (!index) throw InvalidArgumentError("LoopDetector needs a place index");
+  if (index->size() != 0) throw InvalidArgumentError("LoopDetector needs an empty place index");
+  impl_ = std::make_unique<Impl>(std::move(index), options, feature_options, intrinsics);
+  impl_->index_key = impl_->index->Description();
 }
 
 LoopDetector::~LoopDetector() = default;
@@ -377,15 +392,13 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, con
                                std::to_string(d.timestamps.back()) + " s)");
   const auto start = std::chrono::steady_clock::now();
   DetectionResult r;
-  r.query = static_cast<FrameId>(d.database.size());
+  r.query = static_cast<FrameId>(d.index->size());
   r.timestamp_s = timestamp_s;
   r.num_features = static_cast<int>(features.size());
   r.times.features_ms = features_ms;
-  BowVector bow;
-  FeatureVector fv;
-  d.CachedTransform(features, &bow, &fv);
+  IndexedFrame frame = d.CachedDescribe(features);
   r.times.transform_ms = internal::MillisecondsSince(start);
-  d.Detect(bow, fv, features, &r);
+  d.Detect(frame, features, &r);
   if (d.options.confirm_window > 0 && r.status == DetectionStatus::kLoop) r.status = DetectionStatus::kPendingConfirmation;
   // The previous frame's pending loop is confirmed by this frame's verified match near it.
   std::optional<DetectionStatus> previous_status;
@@ -396,11 +409,11 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, con
     previous_status = confirmed ? DetectionStatus::kLoop : DetectionStatus::kUnconfirmed;
     if (confirmed) r.confirmed_frame = static_cast<std::int64_t>(previous.query);
   }
-  d.database.Add(bow, fv);
+  d.index->Add(frame);
   d.timestamps.push_back(timestamp_s);
   d.odometry.push_back(odometry);
   d.frame_features.push_back(std::move(features));
-  d.last_bow = std::move(bow);
+  d.last = std::move(frame);
   r.times.total_ms = features_ms + internal::MillisecondsSince(start);
   {
     std::unique_lock<std::shared_mutex> lock(d.results_mutex);
@@ -410,7 +423,7 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, con
     }
     d.results.push_back(r);
     d.num_loops += r.status == DetectionStatus::kLoop;
-    d.num_postings = d.database.num_postings();
+    d.num_postings = d.index->num_entries();
   }
   return r;
 }
@@ -440,7 +453,7 @@ DetectorStats LoopDetector::stats() const {
 }
 
 const LoopDetectorOptions& LoopDetector::options() const { return impl_->options; }
-const Database& LoopDetector::database() const { return impl_->database; }
+const PlaceIndex& LoopDetector::index() const { return *impl_->index; }
 const Features& LoopDetector::features(FrameId frame) const { return impl_->frame_features.at(frame); }
 
 }  // namespace loopdetect

@@ -22,6 +22,9 @@ inline GeometricVerificationOptions WalkVerificationOptions(const LoopDetectorOp
 }
 
 namespace internal {
+// The vocabulary-tree index of a detector made from a vocabulary (checks the options first).
+std::unique_ptr<PlaceIndex> MakeTreeIndex(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& options);
+
 // A pose Process() accepts and a checkpoint may hold: finite, with a unit quaternion.
 inline bool IsValidOdometryPose(const OdometryPose& pose) {
   return pose.centre.allFinite() && pose.rotation.coeffs().allFinite() && std::abs(pose.rotation.norm() - 1.0) < 1e-6;
@@ -41,11 +44,11 @@ enum class PoseMode {
 };
 
 struct LoopDetector::Impl {
-  Impl(std::shared_ptr<const Vocabulary> vocabulary, const LoopDetectorOptions& o, const FeatureExtractorOptions& fo,
+  Impl(std::unique_ptr<PlaceIndex> place_index, const LoopDetectorOptions& o, const FeatureExtractorOptions& fo,
        std::optional<CameraIntrinsics> k)
       : options((o.Check(), o)),
         extractor(fo),
-        database(std::move(vocabulary), o.direct_index_levels_up),
+        index(std::move(place_index)),
         verifier(o.verification),
         walk_verifier(WalkVerificationOptions(o)),
         window(o.max_distance_between_groups, o.max_distance_between_queries),
@@ -59,16 +62,15 @@ struct LoopDetector::Impl {
     return static_cast<std::int64_t>(it - timestamps.begin()) - 1;
   }
 
-  void Detect(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r);
-  void VerifyIsland(const Island& island, const BowVector& bow, const FeatureVector& fv, const Features& features, double factor,
-                    DetectionResult* r);
+  void Detect(const IndexedFrame& frame, const Features& features, DetectionResult* r);
+  void VerifyIsland(const Island& island, const IndexedFrame& frame, const Features& features, double factor, DetectionResult* r);
 
   // Verification of the frame being processed against an earlier one, through the replay cache
   // when one is set.
   GeometricVerificationResult VerifyAgainst(const Features& features, const FeatureVector& fv, FrameId candidate,
                                             PoseMode mode) const;
-  std::vector<QueryResult> CachedQuery(const BowVector& bow, std::int64_t last) const;
-  void CachedTransform(const Features& features, BowVector* bow, FeatureVector* fv) const;
+  std::vector<QueryResult> CachedQuery(const IndexedFrame& frame, std::int64_t last) const;
+  IndexedFrame CachedDescribe(const Features& features) const;
 
   // +1: the old camera of `v` is behind the query camera, -1: ahead, 0: neither (beside, or no pose).
   int WalkSide(const GeometricVerificationResult& v) const;
@@ -77,20 +79,20 @@ struct LoopDetector::Impl {
   // The pose walk (LoopDetectorOptions::pose_walk_steps, detector/pose_walk.cc) from the verified
   // candidate r->candidate, whose verification (with pose) is r->verification; moves the match to
   // the old frame that passed the query. Returns false when the loop is rejected.
-  bool PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const;
+  bool PoseWalk(const IndexedFrame& query, const Features& features, DetectionResult* r) const;
   class PoseWalker;
 
   // DetectorMode::kLocalise (detector/localise.cc): from the verified candidate r->candidate with
   // its full pose in r->verification, localises the query on the old path, moves the match to the
   // nearest old frame and sets r->status (kLoop, kNotLocalised or kTooFar).
-  void Localise(const BowVector& bow, const FeatureVector& fv, const Features& features, DetectionResult* r) const;
+  void Localise(const IndexedFrame& query, const Features& features, DetectionResult* r) const;
   // Verification with pose of old frame b against old frame a (X_b = R X_a + s t), memoised: the
   // same old pairs recur for consecutive queries of a loop segment.
   const GeometricVerificationResult& VerifyOldPair(FrameId a, FrameId b) const;
 
   LoopDetectorOptions options;
   FeatureExtractor extractor;
-  Database database;
+  std::unique_ptr<PlaceIndex> index;
   GeometricVerifier verifier;
   GeometricVerifier walk_verifier;
   TemporalWindow window;
@@ -98,15 +100,16 @@ struct LoopDetector::Impl {
   std::vector<Features> frame_features;
   std::vector<double> timestamps;
   std::vector<std::optional<OdometryPose>> odometry;  // per frame, as given to Process
-  BowVector last_bow;
+  IndexedFrame last;  // the previous frame as described (DLoopDetector's normalisation)
   // VerifyOldPair's memo (a cache of a deterministic function: not part of the checkpoint).
   mutable std::map<std::pair<FrameId, FrameId>, GeometricVerificationResult> old_pairs;
 
   mutable std::shared_mutex results_mutex;
   std::vector<DetectionResult> results;
   std::shared_ptr<ReplayCache> replay;
-  std::string verification_key;
+  std::string verification_key;  // verification options + index description (replay cache keys)
   std::string walk_verification_key;
+  std::string index_key;  // the index's Description()
   std::size_t num_loops = 0;
   std::size_t num_postings = 0;
 };

@@ -19,12 +19,10 @@ double OldCameraForward(const GeometricVerificationResult& v) { return -(v.rotat
 // One walk from r->candidate: the steps of LoopDetector::Impl::PoseWalk, sharing its state.
 class LoopDetector::Impl::PoseWalker {
  public:
-  PoseWalker(const LoopDetector::Impl& detector, const BowVector& bow, const FeatureVector& fv,
-             const Features& features, DetectionResult* r)
+  PoseWalker(const LoopDetector::Impl& detector, const IndexedFrame& query, const Features& features, DetectionResult* r)
       : detector_(detector),
         options_(detector.options),
-        bow_(bow),
-        fv_(fv),
+        query_(query),
         features_(features),
         r_(r),
         last_(detector.LastEligibleFrame(r->query, r->timestamp_s)),
@@ -56,7 +54,7 @@ class LoopDetector::Impl::PoseWalker {
   std::optional<GeometricVerificationResult> Verify(std::int64_t frame) {
     if (frame < 0 || frame > last_) return std::nullopt;
     GeometricVerificationResult v =
-        detector_.VerifyAgainst(features_, fv_, static_cast<FrameId>(frame), PoseMode::kWalkStep);
+        detector_.VerifyAgainst(features_, query_.groups, static_cast<FrameId>(frame), PoseMode::kWalkStep);
     ++r_->candidates_verified;
     if (!v.verified) return std::nullopt;
     return v;
@@ -157,15 +155,14 @@ class LoopDetector::Impl::PoseWalker {
         detector_.walk_verifier.options().pose_essential_ransacs == detector_.verifier.options().pose_essential_ransacs;
     r_->verification = walk_pose_is_full && frame_ != before_
                            ? std::move(reading_)
-                           : detector_.VerifyAgainst(features_, fv_, static_cast<FrameId>(frame_), PoseMode::kFull);
-    r_->score = detector_.database.vocabulary().Score(bow_, detector_.database.bow(static_cast<FrameId>(frame_)));
+                           : detector_.VerifyAgainst(features_, query_.groups, static_cast<FrameId>(frame_), PoseMode::kFull);
+    r_->score = detector_.index->ScoreAdded(query_, static_cast<FrameId>(frame_));
     r_->nss = r_->expected_score > 0 ? r_->score / r_->expected_score : r_->score;
   }
 
   const LoopDetector::Impl& detector_;
   const LoopDetectorOptions& options_;
-  const BowVector& bow_;
-  const FeatureVector& fv_;
+  const IndexedFrame& query_;
   const Features& features_;
   DetectionResult* const r_;
   const std::int64_t last_;  // last old frame the query may match
@@ -200,9 +197,8 @@ bool LoopDetector::Impl::ReadsNoSide(const GeometricVerificationResult& v) const
   return !v.has_pose || std::abs((v.rotation.transpose() * v.translation).y()) > 0.5;
 }
 
-bool LoopDetector::Impl::PoseWalk(const BowVector& bow, const FeatureVector& fv, const Features& features,
-                                  DetectionResult* r) const {
-  return PoseWalker(*this, bow, fv, features, r).Run();
+bool LoopDetector::Impl::PoseWalk(const IndexedFrame& query, const Features& features, DetectionResult* r) const {
+  return PoseWalker(*this, query, features, r).Run();
 }
 
 }  // namespace loopdetect

@@ -18,6 +18,7 @@
 #include "loopdetect/features.h"
 #include "loopdetect/geometric_verification.h"
 #include "loopdetect/loop_detector.h"
+#include "loopdetect/place_index.h"
 
 namespace loopdetect {
 
@@ -29,15 +30,14 @@ class ReplayCache {
   std::mutex mutex;
   struct Transform {
     std::uint64_t descriptor_hash = 0;
-    BowVector bow;
-    FeatureVector direct_index;
+    IndexedFrame frame;
   };
-  // Bags of frame f for a direct-index level (frame f = the f-th frame processed).
-  std::map<int, std::vector<Transform>> transforms;
-  // (frame, max results, last eligible frame) -> results.
-  std::map<std::tuple<FrameId, int, std::int64_t>, std::vector<QueryResult>> queries;
-  // (verification options key, direct-index level, query, candidate, with pose) -> result.
-  std::map<std::tuple<std::string, int, FrameId, FrameId, bool>, GeometricVerificationResult> verifications;
+  // Frame f as described by an index (key: its Description(); frame f = the f-th frame processed).
+  std::map<std::string, std::vector<Transform>> transforms;
+  // (index description, frame, max results, last eligible frame) -> results.
+  std::map<std::tuple<std::string, FrameId, int, std::int64_t>, std::vector<QueryResult>> queries;
+  // (verification options + index key, query, candidate, with pose) -> result.
+  std::map<std::tuple<std::string, FrameId, FrameId, bool>, GeometricVerificationResult> verifications;
   std::size_t hits = 0;
   std::size_t misses = 0;
 };
