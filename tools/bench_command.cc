@@ -15,6 +15,7 @@
 #include "loopdetect/vocabulary/vocabulary_access.h"
 #include "tools/bench_baselines.h"
 #include "tools/bench_detector.h"
+#include "tools/bench_index.h"
 #include "tools/bench_soak.h"
 #include "tools/commands.h"
 
@@ -161,14 +162,28 @@ void AddBenchCommand(CLI::App& app, Action* action) {
   auto detector_args = std::make_shared<DetectorBenchArgs>();
   CLI::App* detector = root->add_subcommand("detector", "Per-frame pipeline cost vs ORB alone; query time vs database size");
   CommonRunOptionsHelp help;
-  help.vocab = "Vocabulary file (e.g. OUT/vocabulary.ldv of a run)";
-  AddCommonRunOptions(*detector, &detector_args->common, help)->required()->check(CLI::ExistingFile);
+  help.vocab = "Vocabulary file (e.g. OUT/vocabulary.ldv of a run); index.method vocabulary_tree needs it";
+  AddCommonRunOptions(*detector, &detector_args->common, help)->check(CLI::ExistingFile);
   detector->add_option("--max-frames", detector_args->max_frames, "Use only the first N frames");
   detector->add_option("--queries", detector_args->queries, "Queries per database size")->capture_default_str();
   detector->add_option("--database-sizes", detector_args->database_sizes, "Database sizes for the query benchmark")->capture_default_str();
   detector->callback([action, detector_args] { *action = [detector_args] { return RunDetectorBench(*detector_args); }; });
 
   AddSoakBench(root, action);
+
+  auto index_args = std::make_shared<IndexBenchArgs>();
+  CLI::App* index = root->add_subcommand("index", "Place-index methods side by side: add / query time and memory per frame as the index grows");
+  CommonRunOptionsHelp index_help;
+  index_help.vocab = "Vocabulary file of the vocabulary_tree method";
+  AddCommonRunOptions(*index, &index_args->common, index_help)->check(CLI::ExistingFile);
+  index->add_option("--max-frames", index_args->max_frames, "Use only the first N frames of the dataset");
+  index->add_option("--queries", index_args->queries, "Queries per size")->capture_default_str()->check(CLI::PositiveNumber);
+  index->add_option("--sizes", index_args->sizes, "Index sizes, frames")->capture_default_str();
+  index->add_option("--methods", index_args->methods, "Methods (index.method names)")->capture_default_str();
+  index->add_option("--flip-bits", index_args->flip_bits, "Bits flipped per descriptor when a frame is reused")
+      ->capture_default_str()->check(CLI::Range(0, 256));
+  index->add_option("--seed", index_args->seed, "Seed of the bit flips")->capture_default_str();
+  index->callback([action, index_args] { *action = [index_args] { return RunIndexBench(*index_args); }; });
 
   auto args = std::make_shared<BenchArgs>();
   CLI::App* bench = root->add_subcommand("vocab", "Transform, load, ORBvoc import and training against DBoW2-style baselines");

@@ -8,6 +8,7 @@
 #include "loopdetect/config.h"
 #include "loopdetect/core/timing.h"
 #include "loopdetect/dataset.h"
+#include "loopdetect/errors.h"
 #include "loopdetect/loop_detector.h"
 #include "tools/bench_detector.h"
 #include "tools/feature_pipeline.h"
@@ -25,7 +26,7 @@ using internal::UpperMedian;
 // Wall time of replaying every frame through the detector, extraction included.
 double ReplayWallMs(const RunConfig& config, const Dataset& dataset, const std::shared_ptr<const Vocabulary>& vocabulary,
                     bool pipelined, std::vector<DetectionResult>* results) {
-  LoopDetector detector(vocabulary, config.detector, config.features, dataset.intrinsics());
+  LoopDetector detector(MakeRunIndex(config, vocabulary), config.detector, config.features, dataset.intrinsics());
   const auto start = SteadyClock::now();
   FeaturePipeline pipeline(dataset, config.features, pipelined);
   ProgressBar bar(pipelined ? "pipelined" : "sequential", dataset.size());
@@ -59,9 +60,15 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   if (args.max_frames > 0) overrides.push_back("dataset.max_frames=" + std::to_string(args.max_frames));
   const RunConfig config = LoadRunConfig(args.common.config, overrides);
   const Dataset dataset = Dataset::Open(config.dataset);
-  const auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(args.common.vocabulary));
-  CheckDirectIndexLevel(config, *vocabulary, args.common.vocabulary);
-  std::cerr << "bench detector: " << dataset.size() << " frames, vocabulary " << vocabulary->num_words() << " words\n";
+  std::shared_ptr<Vocabulary> vocabulary;
+  if (config.index.method == IndexMethod::kVocabularyTree) {
+    if (args.common.vocabulary.empty()) throw InvalidArgumentError("bench detector: index.method vocabulary_tree needs --vocab FILE");
+    vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(args.common.vocabulary));
+    CheckDirectIndexLevel(config, *vocabulary, args.common.vocabulary);
+  }
+  std::cerr << "bench detector: " << dataset.size() << " frames, index " << ToString(config.index.method);
+  if (vocabulary) std::cerr << ", vocabulary " << vocabulary->num_words() << " words";
+  std::cerr << "\n";
 
   // 1. ORB extraction alone, one thread, and the features for the query benchmark.
   std::vector<double> orb_ms;
@@ -113,7 +120,9 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
     stage[4].push_back(r.times.total_ms - r.times.features_ms);
   }
 
-  // 3. Query time as the database grows (bags of the sequence's frames, added in turn).
+  // 3. Query time as the database grows (bags of the sequence's frames, added in turn); the other
+  // methods: `bench index`.
+  if (!vocabulary) return identical ? 0 : 1;
   std::vector<BowVector> bows(features.size());
   std::vector<FeatureVector> fvs(features.size());
   for (std::size_t i = 0; i < features.size(); ++i)

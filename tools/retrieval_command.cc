@@ -9,6 +9,7 @@
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/core/parallel.h"
 #include "loopdetect/core/timing.h"
+#include "loopdetect/config.h"
 #include "loopdetect/database.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/features.h"
@@ -19,6 +20,7 @@
 #include "tools/image_list.h"
 #include "tools/progress_bar.h"
 #include "tools/retrieval_outputs.h"
+#include "tools/run_setup.h"
 
 namespace loopdetect::cli {
 namespace {
@@ -34,6 +36,8 @@ struct RetrievalArgs {
   int threads = 0;
   int ranking_depth = 0;
   std::string out;
+  std::string method = "vocabulary_tree";
+  std::vector<std::string> sets;  // index.* keys of the configuration
 };
 
 using internal::MillisecondsSince;
@@ -139,19 +143,38 @@ int RunRetrieval(const RetrievalArgs& args) {
   run.mean_features = n == 0 ? 0.0 : static_cast<double>(total) / static_cast<double>(n);
   run.features_ms = Median(feature_ms);
 
-  const std::shared_ptr<const Vocabulary> vocabulary = GetVocabulary(args, descriptors, &run);
-  run.branching = vocabulary->branching();
-  run.levels = vocabulary->levels();
-  run.words = vocabulary->num_words();
+  // The index: --method, its keys from --set index.*=... (the run configuration's).
+  std::vector<std::string> overrides{"index.method=" + args.method, "detector.direct_index_levels_up=0"};
+  for (const std::string& s : args.sets) {
+    if (s.rfind("index.", 0) != 0) throw InvalidArgumentError("--set " + s + ": retrieval takes index.* keys only");
+    overrides.push_back(s);
+  }
+  RunConfig config;  // only index.* keys are read: the rest (dataset, ...) stays unchecked
+  for (const std::string& o : overrides) {
+    const std::size_t eq = o.find('=');
+    if (eq == std::string::npos) throw InvalidArgumentError("--set " + o + ": expected key=value");
+    SetConfigValue(&config, o.substr(0, eq), o.substr(eq + 1), "--set");
+  }
+  std::shared_ptr<const Vocabulary> vocabulary;
+  if (config.index.method == IndexMethod::kVocabularyTree) {
+    vocabulary = GetVocabulary(args, descriptors, &run);
+    run.branching = vocabulary->branching();
+    run.levels = vocabulary->levels();
+    run.words = vocabulary->num_words();
+  } else if (!args.vocabulary.empty()) {
+    throw InvalidArgumentError("--vocab is for --method vocabulary_tree (" + args.method + " needs none)");
+  } else {
+    run.vocabulary = "none (online method)";
+  }
+  std::unique_ptr<PlaceIndex> index = MakeRunIndex(config, vocabulary);
+  run.method = ToString(config.index.method);
+  run.index = index->Description();
 
-  // Add every image, then let every image query all of them.
-  Database database(vocabulary, 0);
-  std::vector<BowVector> bows(n);
+  // Add every image, then let every image query all of them (as described once all are added).
   std::vector<double> add_ms(n), query_ms(n);
   for (std::size_t i = 0; i < n; ++i) {
     const auto start = SteadyClock::now();
-    bows[i] = vocabulary->Transform(descriptors[i]);
-    database.Add(bows[i], FeatureVector{});
+    index->Add(index->Describe(descriptors[i]));
     add_ms[i] = MillisecondsSince(start);
   }
   run.rankings.resize(n);
@@ -160,7 +183,7 @@ int RunRetrieval(const RetrievalArgs& args) {
   for (std::size_t q = 0; q < n; ++q) {
     const auto start = SteadyClock::now();
     const std::vector<QueryResult> results =
-        database.Query(bows[q], static_cast<int>(n), static_cast<std::int64_t>(n) - 1);
+        index->Query(index->Describe(descriptors[q]), static_cast<int>(n), static_cast<std::int64_t>(n) - 1);
     query_ms[q] = MillisecondsSince(start);
     run.self_first += !results.empty() && results.front().frame == q;
     std::vector<QueryResult>& ranking = run.rankings[q];
@@ -201,7 +224,9 @@ void AddRetrievalCommand(CLI::App& app, Action* action) {
       "retrieval", "Image retrieval benchmark (UKBench style): every image queries all others through the database");
   retrieval->add_option("--images", args->images, "Folder of the benchmark's images")->required();
   retrieval->add_option("--gt", args->groups, "Groups file: header, then 'image<TAB>group' per line (groups.tsv)")->required();
-  retrieval->add_option("--vocab", args->vocabulary, "Vocabulary file (default: train one on the images themselves)");
+  retrieval->add_option("--method", args->method, "Place index: vocabulary_tree, hashbow or hbst")->capture_default_str();
+  retrieval->add_option("--set", args->sets, "An index.* key of the configuration, e.g. --set index.hashbow.bits=12 (repeatable)");
+  retrieval->add_option("--vocab", args->vocabulary, "Vocabulary file (vocabulary_tree; default: train one on the images themselves)");
   retrieval->add_option("--features", args->num_features, "ORB features per image")->capture_default_str();
   retrieval->add_option("--k", args->branching, "Branching factor of a trained vocabulary")->capture_default_str();
   retrieval->add_option("--levels,-L", args->levels, "Depth of a trained vocabulary")->capture_default_str();

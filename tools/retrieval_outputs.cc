@@ -23,6 +23,7 @@ void PrintRetrievalSummary(std::ostream& out, const RetrievalRun& run) {
   const RetrievalScores& s = run.scores;
   out << "images: " << run.images.size() << " (" << run.images_dir << ")\n"
       << "ground truth: " << run.groups_file << "\n"
+      << "method: " << run.method << " (" << run.index << ")\n"
       << "vocabulary: " << run.vocabulary << ", " << run.words << " words\n"
       << "features: " << run.num_features << " ORB requested, " << FormatNumber("%.1f", run.mean_features) << " found per image\n"
       << "queries: " << s.queries << " scored";
@@ -52,6 +53,8 @@ std::string RetrievalJson(const RetrievalRun& run) {
     << "  \"map\": " << JsonNumber(s.mean_average_precision) << ",\n"
     << "  \"ns_score\": " << JsonNumber(s.ns_score) << ",\n"
     << "  \"self_first\": " << run.self_first << ",\n"
+    << "  \"method\": " << JsonQuote(run.method) << ",\n"
+    << "  \"index\": " << JsonQuote(run.index) << ",\n"
     << "  \"vocabulary\": " << JsonQuote(run.vocabulary) << ",\n"
     << "  \"k\": " << run.branching << ",\n"
     << "  \"levels\": " << run.levels << ",\n"

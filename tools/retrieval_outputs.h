@@ -20,6 +20,8 @@ struct RetrievalRun {
   std::vector<std::vector<QueryResult>> rankings;
   RetrievalScores scores;
   int self_first = 0;  // queries whose own image was the database's first result (N-S assumes all)
+  std::string method;       // index.method
+  std::string index;        // the index's description (method and parameters)
   std::string vocabulary;  // the file, or "trained on the images (k=.., L=..)"
   int branching = 0;
   int levels = 0;

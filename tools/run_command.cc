@@ -149,7 +149,8 @@ int RunDetector(const RunArgs& args) {
   std::shared_ptr<const Vocabulary> vocabulary;
   const std::string trained = args.out + "/vocabulary.ldv";
   bool vocabulary_saved = true;
-  if (args.resume && config.vocabulary.file.empty() && std::filesystem::exists(trained)) {
+  if (args.resume && config.index.method == IndexMethod::kVocabularyTree && config.vocabulary.file.empty() &&
+      std::filesystem::exists(trained)) {
     // The interrupted run trained it (the checkpoint refuses any other vocabulary).
     std::cerr << "vocabulary: " << trained << ", trained by the interrupted run\n";
     vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(trained));
@@ -159,18 +160,19 @@ int RunDetector(const RunArgs& args) {
   }
   // With the first checkpoint (--resume needs it) or the results, not before.
   auto save_vocabulary = [&] {
-    if (!vocabulary_saved) SaveTrainedVocabulary(config, *vocabulary, args.out);
+    if (!vocabulary_saved) SaveTrainedVocabulary(config, vocabulary, args.out);
     vocabulary_saved = true;
   };
 
   std::optional<LoopDetector> detector;
   if (args.resume) {
-    detector.emplace(LoopDetector::Load(checkpoint, vocabulary, config.detector, config.features, dataset.intrinsics()));
+    detector.emplace(LoopDetector::Load(checkpoint, MakeRunIndex(config, vocabulary), config.detector, config.features,
+                                        dataset.intrinsics()));
     CheckCheckpointMatchesDataset(checkpoint, *detector, dataset);
     std::cerr << "resume: " << detector->num_frames() << " frames from " << checkpoint << ", continuing at frame "
               << detector->num_frames() << " of " << dataset.size() << "\n";
   } else {
-    detector.emplace(vocabulary, config.detector, config.features, dataset.intrinsics());
+    detector.emplace(MakeRunIndex(config, vocabulary), config.detector, config.features, dataset.intrinsics());
   }
   const std::size_t first = detector->num_frames();
   std::vector<DetectionResult> results;

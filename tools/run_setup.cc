@@ -9,6 +9,7 @@
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/parallel.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/vocabulary_tree_index.h"
 #include "tools/feature_cache.h"
 #include "tools/progress_bar.h"
 
@@ -60,6 +61,7 @@ void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary
 
 std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
                                                 const std::string& feature_key, const std::vector<Features>* cached) {
+  if (config.index.method != IndexMethod::kVocabularyTree) return nullptr;
   if (!config.vocabulary.file.empty()) {
     auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
     CheckDirectIndexLevel(config, *vocabulary, config.vocabulary.file);
@@ -88,11 +90,22 @@ std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const D
   return vocabulary;
 }
 
-void SaveTrainedVocabulary(const RunConfig& config, const Vocabulary& vocabulary, const std::string& out_dir) {
-  if (!config.vocabulary.file.empty()) return;
-  vocabulary.Save(out_dir + "/vocabulary.ldv");
+void SaveTrainedVocabulary(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary, const std::string& out_dir) {
+  if (!config.vocabulary.file.empty() || !vocabulary) return;
+  vocabulary->Save(out_dir + "/vocabulary.ldv");
   std::cerr << "vocabulary: saved to " << out_dir << "/vocabulary.ldv\n";
 }
 
+std::unique_ptr<PlaceIndex> MakeRunIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary) {
+  switch (config.index.method) {
+    case IndexMethod::kVocabularyTree:
+      if (!vocabulary) throw InvalidArgumentError("index.method vocabulary_tree needs a vocabulary");
+      return std::make_unique<VocabularyTreeIndex>(vocabulary, config.detector.direct_index_levels_up);
+    case IndexMethod::kHashBow:
+    case IndexMethod::kHbst:
+      break;
+  }
+  throw InvalidArgumentError("index.method " + ToString(config.index.method) + " is not available yet");
+}
 
 }  // namespace loopdetect::cli

@@ -14,7 +14,8 @@ namespace loopdetect::cli {
 
 // The run's vocabulary: vocabulary.file when set, else one trained on every train_step-th frame
 // of the sequence (from `cached` features when given, else extracted), taken from `cache_dir`
-// when an identical training was cached there.
+// when an identical training was cached there. Null for an index that needs none (index.method
+// hashbow, hbst): nothing is trained.
 std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
                                                 const std::string& feature_key, const std::vector<Features>* cached);
 
@@ -26,6 +27,9 @@ void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary
 // Saves a vocabulary trained on the sequence (vocabulary.file empty) as OUT/vocabulary.ldv; does
 // nothing for a vocabulary file. Called with the first output of a run, so that a run that fails
 // earlier leaves the files of an earlier run in OUT as they were.
-void SaveTrainedVocabulary(const RunConfig& config, const Vocabulary& vocabulary, const std::string& out_dir);
+void SaveTrainedVocabulary(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary, const std::string& out_dir);
+
+// A new, empty index of config.index (the vocabulary tree on `vocabulary`).
+std::unique_ptr<PlaceIndex> MakeRunIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary);
 
 }  // namespace loopdetect::cli

@@ -137,8 +137,11 @@ int RunSweep(const SweepArgs& args) {
     if (!args.cache.empty()) SaveCachedFeatures(args.cache, feature_key, *features);
   }
   const auto vocabulary = RunVocabulary(base, dataset, args.cache, feature_key, &*features);
-  for (const RunConfig& c : configs)
-    CheckDirectIndexLevel(c, *vocabulary, base.vocabulary.file.empty() ? "the vocabulary trained on the sequence" : base.vocabulary.file);
+  for (const RunConfig& c : configs) {
+    if (c.index.method != base.index.method) throw InvalidArgumentError("sweep: index.method cannot be swept (one sweep per method)");
+    if (vocabulary)
+      CheckDirectIndexLevel(c, *vocabulary, base.vocabulary.file.empty() ? "the vocabulary trained on the sequence" : base.vocabulary.file);
+  }
 
   // Every setting's ground truth, before the detector runs: built once for the settings that
   // share its inputs (all of them unless a ground_truth.* key is swept) and kept for the scoring.
@@ -176,7 +179,7 @@ int RunSweep(const SweepArgs& args) {
       if (parallel_settings > 1)
         options.verification.num_threads = std::max(1, std::min(internal::ResolveThreads(options.verification.num_threads),
                                                                 internal::ResolveThreads(0) / parallel_settings));
-      LoopDetector detector(vocabulary, options, c.features, dataset.intrinsics());
+      LoopDetector detector(MakeRunIndex(c, vocabulary), options, c.features, dataset.intrinsics());
       detector.UseReplayCache(replay);
       for (std::size_t i = 0; i < dataset.size(); ++i) {
         RecordResult(detector, detector.Process((*features)[i], dataset.frame(i).timestamp_s, FrameOdometry(dataset.frame(i))), &results[s]);
@@ -212,7 +215,7 @@ int RunSweep(const SweepArgs& args) {
                   b.radius_to_6m, b.from_6_to_10m, b.from_10_to_25m, b.beyond_25m, b.unknown);
     csv << row;
   }
-  SaveTrainedVocabulary(base, *vocabulary, args.out);
+  SaveTrainedVocabulary(base, vocabulary, args.out);
   internal::WriteFileAtomically(args.out + "/pr.csv", csv.str());
   auto setting_of = [&](int index) { return index < 0 ? std::string("null") : Json(points[static_cast<std::size_t>(index)].setting); };
   std::ostringstream json;

@@ -202,6 +202,9 @@ std::vector<Binding> MakeBindings() {
   b.push_back(Bind("vocabulary.max_iterations",
                    [](RunConfig& c, const std::string& v) { c.vocabulary.train.max_iterations = static_cast<int>(ParseInteger(v)); },
                    [](const RunConfig& c) { return std::to_string(c.vocabulary.train.max_iterations); }));
+  // index
+  b.push_back(Bind("index.method", [](RunConfig& c, const std::string& v) { c.index.method = ParseIndexMethod(Trim(v)); },
+                   [](const RunConfig& c) { return ToString(c.index.method); }));
   // detector
   b.push_back(Bind("detector.mode", [](RunConfig& c, const std::string& v) { c.detector.mode = ParseDetectorMode(Trim(v)); },
                    [](const RunConfig& c) { return std::string(ToString(c.detector.mode)); }));
@@ -464,7 +467,8 @@ void AddRangeProblems(const RunConfig& config, std::vector<std::string>* out) {
   AddCheckProblems("verification", [&] { config.detector.verification.Check(); }, &problems);
   AddCheckProblems("ground_truth", [&] { config.ground_truth.Check(); }, &problems);
   // A vocabulary file's levels are known only once it is loaded (the CLI checks it then).
-  if (config.vocabulary.file.empty() && config.detector.direct_index_levels_up >= config.vocabulary.train.levels &&
+  if (config.index.method == IndexMethod::kVocabularyTree && config.vocabulary.file.empty() &&
+      config.detector.direct_index_levels_up >= config.vocabulary.train.levels &&
       config.detector.direct_index_levels_up >= 0)
     problems.push_back("detector: direct_index_levels_up must be < vocabulary.levels (got " +
                        std::to_string(config.detector.direct_index_levels_up) + " levels up of a " +
