@@ -1,0 +1,249 @@
+// Measurement behind HbstOptions' defaults (not part of the build; not a test). Build by hand
+// after building the library:
+//   g++ -O2 -std=c++17 -mpopcnt -Iinclude -I. tools/bench/hbst_measure.cc build/libloopdetect.a \
+//     $(pkg-config --libs opencv4) -lpthread -o build/hbst_measure
+// extract <out.bin> <frames> <seed> <image>...: ORB (FeatureExtractor defaults, 1000 features) of
+//   `frames` random similarity warps (rotation +-15 deg, scale 0.8..1.25, shift +-40 px, gain
+//   0.7..1.3, offset +-20) of the images, cycling through them; per frame its source image.
+// measure <in.bin> <queries> <checkpoints,...> <leaf,...> <tolerance,...> <distance,...>:
+//   the last `queries` frames are queries, the others are added in order; at each checkpoint
+//   (number of added frames) reports add and query time, and against brute force over all
+//   added descriptors: NN recall (query descriptors whose nearest neighbour is within the
+//   threshold and whose leaf holds a descriptor at that distance), vote recall (HBST votes /
+//   brute-force votes) and top-1 source agreement.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "loopdetect/features.h"
+#include "loopdetect/hbst_index.h"
+#include "loopdetect/index/hbst_tree.h"
+
+using namespace loopdetect;
+
+namespace {
+
+struct Frames {
+  std::vector<std::uint32_t> source;
+  std::vector<std::vector<Descriptor256>> descriptors;
+};
+
+double Seconds() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+int Extract(const std::string& out, int frames, unsigned seed, const std::vector<std::string>& images) {
+  std::vector<cv::Mat> grey;
+  for (const auto& path : images) {
+    cv::Mat im = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    if (im.empty()) continue;
+    if (im.cols > 640) cv::resize(im, im, cv::Size(640, im.rows * 640 / im.cols), 0, 0, cv::INTER_AREA);
+    grey.push_back(im);
+  }
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> angle(-15, 15), scale(0.8, 1.25), shift(-40, 40), gain(0.7, 1.3), offset(-20, 20);
+  FeatureExtractor extractor;
+  std::ofstream file(out, std::ios::binary);
+  const std::uint64_t n = frames;
+  file.write(reinterpret_cast<const char*>(&n), 8);
+  double start = Seconds();
+  for (int f = 0; f < frames; ++f) {
+    const std::uint32_t s = static_cast<std::uint32_t>(rng() % grey.size());
+    const cv::Mat& im = grey[s];
+    cv::Mat m = cv::getRotationMatrix2D(cv::Point2f(im.cols / 2.f, im.rows / 2.f), angle(rng), scale(rng));
+    m.at<double>(0, 2) += shift(rng);
+    m.at<double>(1, 2) += shift(rng);
+    cv::Mat warped;
+    cv::warpAffine(im, warped, m, im.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+    warped.convertTo(warped, CV_8U, gain(rng), offset(rng));
+    const Features features = extractor.Extract(warped);
+    const std::uint32_t count = static_cast<std::uint32_t>(features.descriptors.size());
+    file.write(reinterpret_cast<const char*>(&s), 4);
+    file.write(reinterpret_cast<const char*>(&count), 4);
+    file.write(reinterpret_cast<const char*>(features.descriptors.data()), count * sizeof(Descriptor256));
+    if ((f + 1) % 1000 == 0) std::fprintf(stderr, "%d frames, %.1f s\n", f + 1, Seconds() - start);
+  }
+  std::printf("%zu images, %d frames\n", grey.size(), frames);
+  return 0;
+}
+
+Frames Load(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  std::uint64_t n = 0;
+  file.read(reinterpret_cast<char*>(&n), 8);
+  Frames frames;
+  for (std::uint64_t f = 0; f < n; ++f) {
+    std::uint32_t s = 0, count = 0;
+    file.read(reinterpret_cast<char*>(&s), 4);
+    file.read(reinterpret_cast<char*>(&count), 4);
+    std::vector<Descriptor256> d(count);
+    file.read(reinterpret_cast<char*>(d.data()), count * sizeof(Descriptor256));
+    frames.source.push_back(s);
+    frames.descriptors.push_back(std::move(d));
+  }
+  return frames;
+}
+
+template <typename T>
+std::vector<T> List(const std::string& s) {
+  std::vector<T> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) out.push_back(static_cast<T>(std::stod(item)));
+  return out;
+}
+
+// Brute force of one query frame against the first `n` frames: per query descriptor, its
+// nearest-neighbour distance and the frames it has a descriptor within `max_distance` of.
+struct Truth {
+  std::vector<int> nn;                           // per query descriptor
+  std::vector<std::vector<std::pair<FrameId, int>>> frames;  // (frame, min distance <= max considered)
+};
+
+Truth BruteForce(const Frames& frames, std::size_t n, const std::vector<Descriptor256>& query, int max_distance) {
+  Truth t;
+  t.nn.assign(query.size(), 1000);
+  t.frames.resize(query.size());
+  for (std::size_t i = 0; i < query.size(); ++i) {
+    for (FrameId f = 0; f < n; ++f) {
+      int best = 1000;
+      for (const auto& d : frames.descriptors[f]) best = std::min(best, HammingDistance(query[i], d));
+      t.nn[i] = std::min(t.nn[i], best);
+      if (best <= max_distance) t.frames[i].emplace_back(f, best);
+    }
+  }
+  return t;
+}
+
+int Measure(const std::string& path, int queries, const std::vector<int>& checkpoints, const std::vector<int>& leaves,
+            const std::vector<double>& tolerances, const std::vector<int>& distances, int recall_queries) {
+  const Frames frames = Load(path);
+  const std::size_t total = frames.descriptors.size();
+  const std::size_t first_query = total - queries;
+  std::size_t descriptors = 0;
+  for (const auto& d : frames.descriptors) descriptors += d.size();
+  std::printf("%zu frames, %.1f descriptors per frame\n", total, static_cast<double>(descriptors) / total);
+  const int max_considered = *std::max_element(distances.begin(), distances.end());
+  // Brute force per checkpoint (independent of the options), for the first recall_queries.
+  std::vector<std::vector<Truth>> truth(checkpoints.size());
+  for (std::size_t c = 0; c < checkpoints.size(); ++c) {
+    if (static_cast<std::size_t>(checkpoints[c]) * 1000 > 6000000) continue;  // too slow beyond ~6M descriptors
+    const double start = Seconds();
+    for (int q = 0; q < recall_queries; ++q)
+      truth[c].push_back(BruteForce(frames, checkpoints[c], frames.descriptors[first_query + q], max_considered));
+    std::fprintf(stderr, "brute force at %d frames: %.1f s\n", checkpoints[c], Seconds() - start);
+  }
+  std::printf("frames leaf tol dist | add_ms/frame(mean,last10%%) describe_ms query_ms | leaves depth_mean MB oversized(leaves,entry_fraction,at_max_depth) | nn_recall vote_recall top1_src(hbst,bf)\n");
+  for (const int leaf : leaves) {
+    for (const double tol : tolerances) {
+      for (const int dist : distances) {
+        HbstOptions o;
+        o.max_leaf_size = leaf;
+        o.split_balance_tolerance = tol;
+        o.max_distance = dist;
+        auto index = MakeHbstIndex(o);
+        internal::HbstTree tree(o);  // grown alongside to read leaf sizes and depths
+        std::size_t added = 0;
+        double add_seconds = 0;
+        for (std::size_t c = 0; c < checkpoints.size(); ++c) {
+          const std::size_t target = std::min<std::size_t>(checkpoints[c], first_query);
+          const std::size_t tail_from = added + (target - added) * 9 / 10;
+          double tail_seconds = 0;
+          for (; added < target; ++added) {
+            const double t0 = Seconds();
+            index->Add(index->Describe(frames.descriptors[added]));
+            const double dt = Seconds() - t0;
+            add_seconds += dt;
+            if (added >= tail_from) tail_seconds += dt;
+            tree.AddFrame(static_cast<FrameId>(added), frames.descriptors[added].data(), frames.descriptors[added].size());
+          }
+          double describe_seconds = 0, query_seconds = 0;
+          std::vector<std::vector<QueryResult>> results;
+          for (int q = 0; q < queries; ++q) {
+            const double t0 = Seconds();
+            const IndexedFrame described = index->Describe(frames.descriptors[first_query + q]);
+            const double t1 = Seconds();
+            results.push_back(index->Query(described, 10, static_cast<std::int64_t>(added) - 1));
+            query_seconds += Seconds() - t1;
+            describe_seconds += t1 - t0;
+          }
+          double depth_sum = 0;
+          std::size_t leaf_count = 0, entries = 0, oversized = 0, oversized_entries = 0, at_max_depth = 0;
+          for (std::uint32_t n = 0; n < tree.num_nodes(); ++n)
+            if (tree.is_leaf(n)) {
+              depth_sum += tree.depth(n) * static_cast<double>(tree.leaf(n).size);
+              entries += tree.leaf(n).size;
+              ++leaf_count;
+              if (tree.leaf(n).size > static_cast<std::size_t>(leaf)) {
+                ++oversized;
+                oversized_entries += tree.leaf(n).size;
+                if (tree.depth(n) >= o.max_depth) ++at_max_depth;
+              }
+            }
+          // Recall against brute force.
+          std::size_t nn_true = 0, nn_found = 0, bf_votes = 0, hbst_votes = 0;
+          int top1_hbst = 0, top1_bf = 0, top1_n = 0;
+          for (std::size_t q = 0; q < truth[c].size(); ++q) {
+            const auto& query = frames.descriptors[first_query + q];
+            const Truth& t = truth[c][q];
+            std::vector<int> bf_frame_votes(added, 0);
+            for (std::size_t i = 0; i < query.size(); ++i) {
+              const auto view = tree.leaf(tree.Descend(query[i]));
+              int leaf_min = 1000;
+              for (std::size_t j = 0; j < view.size; ++j) leaf_min = std::min(leaf_min, HammingDistance(query[i], view.descriptors[j]));
+              if (t.nn[i] <= dist) {
+                ++nn_true;
+                if (leaf_min == t.nn[i]) ++nn_found;
+              }
+              for (const auto& [f, d] : t.frames[i])
+                if (d <= dist) {
+                  ++bf_votes;
+                  ++bf_frame_votes[f];
+                }
+            }
+            // Every HBST vote is a brute-force vote: the full ranking counts them.
+            const auto full = index->Query(index->Describe(query), 1 << 30, static_cast<std::int64_t>(added) - 1);
+            for (const auto& r : full) hbst_votes += static_cast<std::size_t>(r.score * query.size() + 0.5);
+            const std::uint32_t src = frames.source[first_query + q];
+            if (!full.empty()) top1_hbst += frames.source[full[0].frame] == src;
+            const auto bf_best = std::max_element(bf_frame_votes.begin(), bf_frame_votes.end()) - bf_frame_votes.begin();
+            top1_bf += frames.source[bf_best] == src;
+            ++top1_n;
+          }
+          std::printf("%6zu %4d %.2f %2d | %.3f %.3f %.3f %.3f | %zu %.1f %.0f over=%zu(%.2f,%zu@depth) | ", added, leaf, tol, dist, 1e3 * add_seconds / added,
+                      1e3 * tail_seconds / std::max<std::size_t>(1, target - tail_from), 1e3 * describe_seconds / queries,
+                      1e3 * query_seconds / queries, leaf_count, depth_sum / std::max<std::size_t>(1, entries),
+                      index->MemoryBytes() / 1e6, oversized, static_cast<double>(oversized_entries) / std::max<std::size_t>(1, entries),
+                      at_max_depth);
+          if (top1_n > 0)
+            std::printf("%.3f %.3f %d/%d %d/%d\n", static_cast<double>(nn_found) / std::max<std::size_t>(1, nn_true),
+                        static_cast<double>(hbst_votes) / std::max<std::size_t>(1, bf_votes), top1_hbst, top1_n, top1_bf, top1_n);
+          else
+            std::printf("-\n");
+          std::fflush(stdout);
+        }
+      }
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc >= 5 && std::string(argv[1]) == "extract")
+    return Extract(argv[2], std::atoi(argv[3]), static_cast<unsigned>(std::atoi(argv[4])), std::vector<std::string>(argv + 5, argv + argc));
+  if (argc == 9 && std::string(argv[1]) == "measure")
+    return Measure(argv[2], std::atoi(argv[3]), List<int>(argv[4]), List<int>(argv[5]), List<double>(argv[6]), List<int>(argv[7]),
+                   std::atoi(argv[8]));
+  std::fprintf(stderr, "usage: extract <out.bin> <frames> <seed> <image>... | measure <in.bin> <queries> <checkpoints> <leaves> "
+                       "<tolerances> <distances> <recall_queries>\n");
+  return 2;
+}
