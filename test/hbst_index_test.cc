@@ -229,6 +229,39 @@ TEST(HbstIndex, EveryFrameFindsItsOwnCopyFirst) {
   EXPECT_GT(index->MemoryBytes(), frames.size() * 150 * sizeof(Descriptor256));
 }
 
+TEST(HbstIndex, FramesDescribedBeforeLaterAddsGiveTheSameResults) {
+  // Describe's groups name the leaves of the tree at the time; queries and adds continue the
+  // descent from there, so a frame described before splits (or not described at all: no
+  // groups) must give what a fresh description gives.
+  HbstOptions o;
+  o.max_leaf_size = 8;
+  auto index = MakeHbstIndex(o), fresh_index = MakeHbstIndex(o);
+  const auto frames = OverlappingFrames(40, 80, 21);
+  for (int f = 0; f < 5; ++f) {
+    index->Add(index->Describe(frames[f]));
+    fresh_index->Add(fresh_index->Describe(frames[f]));
+  }
+  std::vector<IndexedFrame> early;
+  for (const auto& f : frames) early.push_back(index->Describe(f));
+  for (std::size_t f = 5; f < 30; ++f) {
+    index->Add(early[f]);  // stale groups
+    fresh_index->Add(fresh_index->Describe(frames[f]));
+  }
+  EXPECT_EQ(SerializeIndex(*index), SerializeIndex(*fresh_index));
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const IndexedFrame fresh = index->Describe(frames[f]);
+    EXPECT_FALSE(fresh.groups == early[f].groups);  // the tree did split under them
+    IndexedFrame bare;
+    bare.descriptors = frames[f];
+    const auto expected = index->Query(fresh, 10, 100);
+    ASSERT_FALSE(expected.empty());
+    EXPECT_EQ(index->Query(early[f], 10, 100), expected);
+    EXPECT_EQ(index->Query(bare, 10, 100), expected);
+    EXPECT_EQ(index->ScoreAdded(early[f], 3), index->ScoreAdded(fresh, 3));
+    EXPECT_EQ(index->Score(early[f], early[3]), index->Score(fresh, index->Describe(frames[3])));
+  }
+}
+
 TEST(HbstIndex, GroupsAreTheLeavesHoldingTheFrame) {
   HbstOptions o;
   o.max_leaf_size = 16;

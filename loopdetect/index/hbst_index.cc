@@ -41,13 +41,42 @@ std::string ExactDecimal(double value) {
   return buffer;
 }
 
-// (leaf, feature index) of every descriptor as the tree is now, sorted: the CSR groups, and the
-// order Score merges on.
-std::vector<std::uint64_t> LeafKeys(const internal::HbstTree& tree, const Descriptor256* descriptors, std::size_t count) {
-  std::vector<std::uint64_t> keys(count);
-  for (std::size_t i = 0; i < count; ++i) keys[i] = (std::uint64_t{tree.Descend(descriptors[i])} << 32) | i;
+// The leaf of each of the frame's descriptors. The groups of a described frame name a node on
+// each descriptor's path (its leaf when it was described), so descents continue from there
+// instead of from the root; groups that do not cover the descriptors (a frame not described by
+// Describe) are ignored. Groups from another index give wrong leaves, never a bad access.
+std::vector<std::uint32_t> LeavesOf(const internal::HbstTree& tree, const IndexedFrame& frame) {
+  const std::size_t n = frame.descriptors.size();
+  std::vector<std::uint32_t> leaves(n);
+  const FeatureVector& g = frame.groups;
+  bool usable = g.feature_indices.size() == n && g.offsets.size() == g.nodes.size() + 1 && (n == 0 || !g.nodes.empty());
+  for (std::size_t k = 0; usable && k < g.nodes.size(); ++k) usable = g.nodes[k] < tree.num_nodes();
+  for (std::size_t k = 0; usable && k + 1 < g.offsets.size(); ++k) usable = g.offsets[k] <= g.offsets[k + 1] && g.offsets[k + 1] <= n;
+  for (std::size_t i = 0; usable && i < n; ++i) usable = g.feature_indices[i] < n;
+  if (!usable) {
+    tree.DescendAll(frame.descriptors.data(), n, leaves.data());
+    return leaves;
+  }
+  for (std::size_t k = 0; k < g.nodes.size(); ++k)
+    for (const std::uint32_t* p = g.begin_of(k); p != g.end_of(k); ++p) leaves[*p] = g.nodes[k];
+  // Descriptors the groups miss start at the root (0).
+  for (std::size_t i = 0; i < n; ++i)
+    if (!tree.is_leaf(leaves[i])) leaves[i] = tree.Descend(frame.descriptors[i], leaves[i]);
+  return leaves;
+}
+
+// (leaf, feature index) of every descriptor, sorted: the CSR groups, and the order Score merges on.
+std::vector<std::uint64_t> LeafKeys(const std::vector<std::uint32_t>& leaves) {
+  std::vector<std::uint64_t> keys(leaves.size());
+  for (std::size_t i = 0; i < leaves.size(); ++i) keys[i] = (std::uint64_t{leaves[i]} << 32) | i;
   std::sort(keys.begin(), keys.end());
   return keys;
+}
+
+std::vector<std::uint32_t> DescendAll(const internal::HbstTree& tree, const Descriptor256* descriptors, std::size_t count) {
+  std::vector<std::uint32_t> leaves(count);
+  tree.DescendAll(descriptors, count, leaves.data());
+  return leaves;
 }
 
 FeatureVector GroupsFromKeys(const std::vector<std::uint64_t>& keys) {
@@ -80,7 +109,7 @@ class HbstIndex final : public PlaceIndex {
 
   IndexedFrame Describe(const std::vector<Descriptor256>& descriptors) const override {
     IndexedFrame frame;
-    frame.groups = GroupsFromKeys(LeafKeys(tree_, descriptors.data(), descriptors.size()));
+    frame.groups = GroupsFromKeys(LeafKeys(DescendAll(tree_, descriptors.data(), descriptors.size())));
     frame.descriptors = descriptors;
     return frame;
   }
@@ -93,9 +122,10 @@ class HbstIndex final : public PlaceIndex {
     votes_.resize(size(), 0);
     last_voter_.resize(size(), 0);
     touched_.clear();
+    const std::vector<std::uint32_t> leaves = LeavesOf(tree_, query);
     for (std::size_t i = 0; i < n; ++i) {
       const Descriptor256& d = query.descriptors[i];
-      const internal::HbstTree::LeafView leaf = tree_.leaf(tree_.Descend(d));
+      const internal::HbstTree::LeafView leaf = tree_.leaf(leaves[i]);
       const auto voter = static_cast<std::uint32_t>(i + 1);  // 0 = "no voter yet"
       for (std::size_t j = 0; j < leaf.size; ++j) {
         const FrameId f = leaf.frames[j];
@@ -120,12 +150,13 @@ class HbstIndex final : public PlaceIndex {
   }
 
   double Score(const IndexedFrame& a, const IndexedFrame& b) const override {
-    return ScoreDescriptors(a.descriptors.data(), a.descriptors.size(), b.descriptors.data(), b.descriptors.size());
+    return ScoreDescriptors(a.descriptors.data(), LeavesOf(tree_, a), b.descriptors.data(), LeavesOf(tree_, b));
   }
 
   double ScoreAdded(const IndexedFrame& query, FrameId frame) const override {
     CheckFrame(frame, "ScoreAdded");
-    return ScoreDescriptors(query.descriptors.data(), query.descriptors.size(), FrameBegin(frame), FrameSize(frame));
+    return ScoreDescriptors(query.descriptors.data(), LeavesOf(tree_, query), FrameBegin(frame),
+                            DescendAll(tree_, FrameBegin(frame), FrameSize(frame)));
   }
 
   FrameId Add(const IndexedFrame& frame) override {
@@ -135,13 +166,14 @@ class HbstIndex final : public PlaceIndex {
     const auto id = static_cast<FrameId>(size());
     descriptors_.insert(descriptors_.end(), frame.descriptors.begin(), frame.descriptors.end());
     frame_offsets_.push_back(descriptors_.size());
-    tree_.AddFrame(id, frame.descriptors.data(), frame.descriptors.size());
+    const std::vector<std::uint32_t> leaves = LeavesOf(tree_, frame);
+    tree_.AddFrame(id, frame.descriptors.data(), frame.descriptors.size(), leaves.data());
     return id;
   }
 
   FeatureVector Groups(FrameId frame) const override {
     CheckFrame(frame, "Groups");
-    return GroupsFromKeys(LeafKeys(tree_, FrameBegin(frame), FrameSize(frame)));
+    return GroupsFromKeys(LeafKeys(DescendAll(tree_, FrameBegin(frame), FrameSize(frame))));
   }
 
   std::size_t size() const override { return frame_offsets_.size() - 1; }
@@ -201,10 +233,12 @@ class HbstIndex final : public PlaceIndex {
 
   // Fraction of a's descriptors with a descriptor of b within max_distance in the same leaf of
   // the current tree: Query's score of a against b had b been added with the tree unchanged.
-  double ScoreDescriptors(const Descriptor256* a, std::size_t na, const Descriptor256* b, std::size_t nb) const {
+  double ScoreDescriptors(const Descriptor256* a, const std::vector<std::uint32_t>& leaves_a, const Descriptor256* b,
+                          const std::vector<std::uint32_t>& leaves_b) const {
+    const std::size_t na = leaves_a.size();
     if (na == 0) return 0.0;
-    const std::vector<std::uint64_t> ka = LeafKeys(tree_, a, na);
-    const std::vector<std::uint64_t> kb = LeafKeys(tree_, b, nb);
+    const std::vector<std::uint64_t> ka = LeafKeys(leaves_a);
+    const std::vector<std::uint64_t> kb = LeafKeys(leaves_b);
     std::size_t matched = 0;
     std::size_t jb = 0;
     for (std::size_t ia = 0; ia < ka.size();) {

@@ -36,17 +36,44 @@ int ChooseSplitBit(const Descriptor256* descriptors, std::size_t count, const st
 }
 
 HbstTree::HbstTree(const HbstOptions& options) : options_(options) {
-  nodes_.push_back(Node{});
-  nodes_[0].leaf = 0;
+  nodes_.push_back(Node{-1, 0});
+  depth_.push_back(0);
+  parent_.push_back(kNone);
   leaves_.emplace_back();
   num_leaves_ = 1;
 }
 
-void HbstTree::AddFrame(FrameId frame, const Descriptor256* descriptors, std::size_t count) {
+void HbstTree::DescendAll(const Descriptor256* descriptors, std::size_t count, std::uint32_t* leaves) const {
+  constexpr std::size_t kLanes = 8;
+  std::size_t i = 0;
+  for (; i + kLanes <= count; i += kLanes) {
+    std::uint32_t node[kLanes] = {};
+    bool active = true;
+    while (active) {
+      active = false;
+      for (std::size_t k = 0; k < kLanes; ++k) {
+        const Node n = nodes_[node[k]];
+        if (n.bit < 0) continue;
+        node[k] = n.index + static_cast<std::uint32_t>(descriptors[i + k].Bit(n.bit));
+        active = true;
+      }
+    }
+    for (std::size_t k = 0; k < kLanes; ++k) leaves[i + k] = node[k];
+  }
+  for (; i < count; ++i) leaves[i] = Descend(descriptors[i]);
+}
+
+void HbstTree::AddFrame(FrameId frame, const Descriptor256* descriptors, std::size_t count, const std::uint32_t* leaves) {
+  scratch_leaves_.resize(count);
+  if (leaves == nullptr) {
+    DescendAll(descriptors, count, scratch_leaves_.data());
+  } else {
+    for (std::size_t i = 0; i < count; ++i) scratch_leaves_[i] = Descend(descriptors[i], leaves[i]);
+  }
   touched_.clear();
   for (std::size_t i = 0; i < count; ++i) {
-    const std::uint32_t node = Descend(descriptors[i]);
-    Leaf& l = leaves_[nodes_[node].leaf];
+    const std::uint32_t node = scratch_leaves_[i];
+    Leaf& l = leaves_[nodes_[node].index];
     l.descriptors.push_back(descriptors[i]);
     l.frames.push_back(frame);
     l.features.push_back(static_cast<std::uint32_t>(i));
@@ -65,11 +92,11 @@ void HbstTree::SplitRecursively(std::uint32_t root) {
     const std::uint32_t node = pending.back();
     pending.pop_back();
     if (nodes_[node].bit >= 0) continue;
-    const std::uint32_t slot = nodes_[node].leaf;
+    const std::uint32_t slot = nodes_[node].index;
     if (leaves_[slot].descriptors.size() <= static_cast<std::size_t>(options_.max_leaf_size)) continue;
-    if (nodes_[node].depth >= static_cast<std::uint32_t>(options_.max_depth)) continue;
+    if (depth_[node] >= static_cast<std::uint32_t>(options_.max_depth)) continue;
     std::bitset<Descriptor256::kBits> used;
-    for (std::uint32_t n = nodes_[node].parent; n != kNone; n = nodes_[n].parent) used.set(nodes_[n].bit);
+    for (std::uint32_t n = parent_[node]; n != kNone; n = parent_[n]) used.set(nodes_[n].bit);
     const Leaf& full = leaves_[slot];
     const int bit = ChooseSplitBit(full.descriptors.data(), full.descriptors.size(), used, options_.split_balance_tolerance);
     if (bit < 0) continue;
@@ -81,26 +108,18 @@ void HbstTree::SplitRecursively(std::uint32_t root) {
       s.frames.push_back(full.frames[i]);
       s.features.push_back(full.features[i]);
     }
+    // Child 0 reuses the leaf's slot, child 1 takes a new one; children are adjacent nodes.
     const auto first_child = static_cast<std::uint32_t>(nodes_.size());
+    const auto new_slot = static_cast<std::uint32_t>(leaves_.size());
+    leaves_[slot] = std::move(sides[0]);  // `full` is not used after this
+    leaves_.push_back(std::move(sides[1]));
+    nodes_.push_back(Node{-1, slot});
+    nodes_.push_back(Node{-1, new_slot});
     for (int side = 0; side < 2; ++side) {
-      Node child;
-      child.depth = nodes_[node].depth + 1;
-      child.parent = node;
-      if (side == 0) {
-        child.leaf = slot;
-      } else {
-        child.leaf = static_cast<std::uint32_t>(leaves_.size());
-        leaves_.emplace_back();  // may reallocate leaves_: `full` is not used after this
-      }
-      nodes_.push_back(child);
+      depth_.push_back(depth_[node] + 1);
+      parent_.push_back(node);
     }
-    leaves_[slot] = std::move(sides[0]);
-    leaves_.back() = std::move(sides[1]);
-    Node& inner = nodes_[node];
-    inner.bit = bit;
-    inner.leaf = kNone;
-    inner.child[0] = first_child;
-    inner.child[1] = first_child + 1;
+    nodes_[node] = Node{bit, first_child};
     ++num_leaves_;
     pending.push_back(first_child + 1);
     pending.push_back(first_child);
@@ -108,7 +127,8 @@ void HbstTree::SplitRecursively(std::uint32_t root) {
 }
 
 std::size_t HbstTree::MemoryBytes() const {
-  std::size_t bytes = nodes_.capacity() * sizeof(Node) + leaves_.capacity() * sizeof(Leaf) + touched_.capacity() * sizeof(std::uint32_t);
+  std::size_t bytes = nodes_.capacity() * sizeof(Node) + (depth_.capacity() + parent_.capacity()) * sizeof(std::uint32_t) +
+                      leaves_.capacity() * sizeof(Leaf) + (touched_.capacity() + scratch_leaves_.capacity()) * sizeof(std::uint32_t);
   for (const Leaf& l : leaves_)
     bytes += l.descriptors.capacity() * sizeof(Descriptor256) + l.frames.capacity() * sizeof(FrameId) +
              l.features.capacity() * sizeof(std::uint32_t);

@@ -28,25 +28,33 @@ class HbstTree {
   explicit HbstTree(const HbstOptions& options);
 
   // Inserts the descriptors of `frame` (feature i = descriptors[i]) into the leaves they descend
-  // to, then splits every leaf that outgrew max_leaf_size, recursively. The tree after a sequence
-  // of AddFrame calls depends only on that sequence.
-  void AddFrame(FrameId frame, const Descriptor256* descriptors, std::size_t count);
+  // to, then splits every leaf that outgrew max_leaf_size, recursively. `leaves`, when not null,
+  // holds for each descriptor a node on its path (e.g. its leaf before the last few adds), where
+  // its descent continues. The tree after a sequence of AddFrame calls depends only on that
+  // sequence of descriptors.
+  void AddFrame(FrameId frame, const Descriptor256* descriptors, std::size_t count, const std::uint32_t* leaves = nullptr);
 
-  // The leaf `d` descends to (node 0 is the root).
-  std::uint32_t Descend(const Descriptor256& d) const {
-    std::uint32_t n = 0;
-    while (nodes_[n].bit >= 0) n = nodes_[n].child[d.Bit(nodes_[n].bit)];
-    return n;
+  // The leaf `d` descends to from `node`, which must be on its path (node 0, the root, always is).
+  // A node stays on a descriptor's path for ever (the tree only grows by splitting leaves), so a
+  // leaf found before an Add is a valid start after it.
+  std::uint32_t Descend(const Descriptor256& d, std::uint32_t node = 0) const {
+    while (nodes_[node].bit >= 0) node = nodes_[node].index + static_cast<std::uint32_t>(d.Bit(nodes_[node].bit));
+    return node;
   }
+  // Descend() of each descriptor from the root into `leaves`, several descriptors in lockstep so
+  // that their node loads (cache misses in a large tree) overlap.
+  void DescendAll(const Descriptor256* descriptors, std::size_t count, std::uint32_t* leaves) const;
 
   // Node layout. A leaf has bit() == -1 and no children.
   std::size_t num_nodes() const { return nodes_.size(); }
   std::size_t num_leaves() const { return num_leaves_; }
   bool is_leaf(std::uint32_t node) const { return nodes_[node].bit < 0; }
   int bit(std::uint32_t node) const { return nodes_[node].bit; }
-  int depth(std::uint32_t node) const { return static_cast<int>(nodes_[node].depth); }
-  std::uint32_t child(std::uint32_t node, int side) const { return nodes_[node].child[side]; }
-  std::uint32_t parent(std::uint32_t node) const { return nodes_[node].parent; }
+  int depth(std::uint32_t node) const { return static_cast<int>(depth_[node]); }
+  std::uint32_t child(std::uint32_t node, int side) const {
+    return is_leaf(node) ? kNone : nodes_[node].index + static_cast<std::uint32_t>(side);
+  }
+  std::uint32_t parent(std::uint32_t node) const { return parent_[node]; }
 
   // A leaf's entries, in insertion order: descriptor, frame id and feature index in its frame.
   struct LeafView {
@@ -56,19 +64,17 @@ class HbstTree {
     std::size_t size;
   };
   LeafView leaf(std::uint32_t node) const {
-    const Leaf& l = leaves_[nodes_[node].leaf];
+    const Leaf& l = leaves_[nodes_[node].index];
     return {l.descriptors.data(), l.frames.data(), l.features.data(), l.descriptors.size()};
   }
 
   std::size_t MemoryBytes() const;
 
  private:
+  // Hot part of a node, 8 bytes so that the upper levels stay in cache during descents.
   struct Node {
-    std::int32_t bit = -1;  // tested bit; -1 for a leaf
-    std::uint32_t depth = 0;
-    std::uint32_t child[2] = {kNone, kNone};  // child[b]: descriptors with the bit == b
-    std::uint32_t parent = kNone;
-    std::uint32_t leaf = kNone;  // slot in leaves_ (leaves only)
+    std::int32_t bit = -1;     // tested bit; -1 for a leaf
+    std::uint32_t index = 0;   // inner: child 0 (child 1 is index + 1); leaf: slot in leaves_
   };
   // Struct of arrays so that matching scans contiguous descriptors.
   struct Leaf {
@@ -83,9 +89,12 @@ class HbstTree {
 
   HbstOptions options_;
   std::vector<Node> nodes_;
+  std::vector<std::uint32_t> depth_;   // per node, root = 0
+  std::vector<std::uint32_t> parent_;  // per node, kNone for the root
   std::vector<Leaf> leaves_;  // slots; an inner node's former slot is reused by its child 0
   std::size_t num_leaves_ = 0;
   std::vector<std::uint32_t> touched_;  // AddFrame scratch: leaves that received descriptors
+  std::vector<std::uint32_t> scratch_leaves_;  // AddFrame scratch: leaf of each descriptor
 };
 
 }  // namespace loopdetect::internal
