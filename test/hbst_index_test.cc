@@ -75,6 +75,26 @@ TEST(HbstSplitBit, PicksTheUnusedBitWithMeanClosestToHalfLowestOnTies) {
   EXPECT_EQ(ChooseSplitBit(d.data(), 1, std::bitset<256>(), 0.5), -1);
 }
 
+TEST(HbstSplitBit, CountsBeyond255Descriptors) {
+  // 600 descriptors (the counts pass the 8-bit packed counters' flush): bit 100 in 300 (0.5),
+  // bit 5 in 299, bit 200 in 290, bit 7 in all 600.
+  std::vector<Descriptor256> d(600);
+  for (int i = 0; i < 600; ++i) {
+    d[i].SetBit(7);
+    if (i % 2 == 0) d[i].SetBit(100);
+    if (i < 299) d[i].SetBit(5);
+    if (i >= 310) d[i].SetBit(200);
+  }
+  std::bitset<256> used;
+  EXPECT_EQ(ChooseSplitBit(d.data(), d.size(), used, 0.0), 100);
+  used.set(100);
+  EXPECT_EQ(ChooseSplitBit(d.data(), d.size(), used, 0.0), -1);  // 299/600 is not exactly half
+  EXPECT_EQ(ChooseSplitBit(d.data(), d.size(), used, 0.01), 5);
+  used.set(5);
+  EXPECT_EQ(ChooseSplitBit(d.data(), d.size(), used, 0.02), 200);  // |290/600 - 0.5| = 0.0167
+  EXPECT_EQ(ChooseSplitBit(d.data(), d.size(), used, 0.016), -1);
+}
+
 TEST(HbstTree, LeafSplitsIncrementallyOnTheHandComputedBits) {
   HbstOptions o;
   o.max_leaf_size = 4;

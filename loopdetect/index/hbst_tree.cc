@@ -9,16 +9,36 @@ namespace loopdetect::internal {
 int ChooseSplitBit(const Descriptor256* descriptors, std::size_t count, const std::bitset<Descriptor256::kBits>& used,
                    double tolerance) {
   if (count < 2) return -1;
+  // Bit counts with 8-bit counters packed 8 to a word: byte value v adds kSpread[v] (bit b of v
+  // moved to byte b), 32 adds per descriptor instead of one per set bit; flushed before a
+  // counter can overflow.
+  static constexpr std::array<std::uint64_t, 256> kSpread = [] {
+    std::array<std::uint64_t, 256> t{};
+    for (int v = 0; v < 256; ++v)
+      for (int b = 0; b < 8; ++b)
+        if ((v >> b) & 1) t[v] |= std::uint64_t{1} << (8 * b);
+    return t;
+  }();
   std::array<std::uint32_t, Descriptor256::kBits> ones{};
+  std::array<std::uint64_t, Descriptor256::kBytes> packed{};
+  auto flush = [&] {
+    for (int j = 0; j < Descriptor256::kBytes; ++j) {
+      for (int b = 0; b < 8; ++b) ones[j * 8 + b] += static_cast<std::uint32_t>((packed[j] >> (8 * b)) & 0xffu);
+      packed[j] = 0;
+    }
+  };
+  int pending = 0;
   for (std::size_t i = 0; i < count; ++i) {
     for (int w = 0; w < 4; ++w) {
-      std::uint64_t bits = descriptors[i].words[w];
-      while (bits != 0) {
-        ones[w * 64 + __builtin_ctzll(bits)]++;
-        bits &= bits - 1;
-      }
+      const std::uint64_t x = descriptors[i].words[w];
+      for (int k = 0; k < 8; ++k) packed[w * 8 + k] += kSpread[(x >> (8 * k)) & 0xffu];
+    }
+    if (++pending == 255) {
+      flush();
+      pending = 0;
     }
   }
+  flush();
   // |mean - 0.5| compared as |2 ones - count| (integers) so that ties are exact.
   const auto n = static_cast<std::int64_t>(count);
   int best = -1;
