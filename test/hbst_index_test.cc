@@ -113,7 +113,7 @@ TEST(HbstTree, LeafSplitsIncrementallyOnTheHandComputedBits) {
   auto features = [&](std::uint32_t node) {
     std::vector<std::pair<FrameId, std::uint32_t>> out;
     const auto leaf = tree.leaf(node);
-    for (std::size_t i = 0; i < leaf.size; ++i) out.emplace_back(leaf.frames[i], leaf.features[i]);
+    for (std::size_t i = 0; i < leaf.size; ++i) out.emplace_back(leaf.entries[i].frame, leaf.entries[i].feature);
     return out;
   };
   using V = std::vector<std::pair<FrameId, std::uint32_t>>;
@@ -299,8 +299,8 @@ TEST(HbstIndex, GroupsAreTheLeavesHoldingTheFrame) {
     if (!tree.is_leaf(n)) continue;
     const auto leaf = tree.leaf(n);
     for (std::size_t i = 0; i < leaf.size; ++i) {
-      EXPECT_EQ(leaf.descriptors[i], frames[leaf.frames[i]][leaf.features[i]]);
-      expected[leaf.frames[i]].emplace(n, leaf.features[i]);
+      EXPECT_EQ(leaf.entries[i].descriptor, frames[leaf.entries[i].frame][leaf.entries[i].feature]);
+      expected[leaf.entries[i].frame].emplace(n, leaf.entries[i].feature);
     }
   }
   for (FrameId f = 0; f < frames.size(); ++f) {

@@ -128,9 +128,9 @@ class HbstIndex final : public PlaceIndex {
       const internal::HbstTree::LeafView leaf = tree_.leaf(leaves[i]);
       const auto voter = static_cast<std::uint32_t>(i + 1);  // 0 = "no voter yet"
       for (std::size_t j = 0; j < leaf.size; ++j) {
-        const FrameId f = leaf.frames[j];
+        const FrameId f = leaf.entries[j].frame;
         if (f > last || last_voter_[f] == voter) continue;
-        if (HammingDistance(d, leaf.descriptors[j]) > options_.max_distance) continue;
+        if (HammingDistance(d, leaf.entries[j].descriptor) > options_.max_distance) continue;
         last_voter_[f] = voter;  // each query descriptor votes at most once per frame
         if (votes_[f]++ == 0) touched_.push_back(f);
       }

@@ -93,10 +93,7 @@ void HbstTree::AddFrame(FrameId frame, const Descriptor256* descriptors, std::si
   touched_.clear();
   for (std::size_t i = 0; i < count; ++i) {
     const std::uint32_t node = scratch_leaves_[i];
-    Leaf& l = leaves_[nodes_[node].index];
-    l.descriptors.push_back(descriptors[i]);
-    l.frames.push_back(frame);
-    l.features.push_back(static_cast<std::uint32_t>(i));
+    leaves_[nodes_[node].index].push_back(Entry{descriptors[i], frame, static_cast<std::uint32_t>(i)});
     touched_.push_back(node);
   }
   // Leaves are checked once the whole frame is in (not after each descriptor), as in HBST: one
@@ -113,21 +110,22 @@ void HbstTree::SplitRecursively(std::uint32_t root) {
     pending.pop_back();
     if (nodes_[node].bit >= 0) continue;
     const std::uint32_t slot = nodes_[node].index;
-    if (leaves_[slot].descriptors.size() <= static_cast<std::size_t>(options_.max_leaf_size)) continue;
+    if (leaves_[slot].size() <= static_cast<std::size_t>(options_.max_leaf_size)) continue;
     if (depth_[node] >= static_cast<std::uint32_t>(options_.max_depth)) continue;
     std::bitset<Descriptor256::kBits> used;
     for (std::uint32_t n = parent_[node]; n != kNone; n = parent_[n]) used.set(nodes_[n].bit);
     const Leaf& full = leaves_[slot];
-    const int bit = ChooseSplitBit(full.descriptors.data(), full.descriptors.size(), used, options_.split_balance_tolerance);
+    scratch_descriptors_.clear();
+    for (const Entry& e : full) scratch_descriptors_.push_back(e.descriptor);
+    const int bit = ChooseSplitBit(scratch_descriptors_.data(), scratch_descriptors_.size(), used, options_.split_balance_tolerance);
     if (bit < 0) continue;
 
+    std::size_t ones = 0;
+    for (const Descriptor256& d : scratch_descriptors_) ones += d.Bit(bit);
     Leaf sides[2];
-    for (std::size_t i = 0; i < full.descriptors.size(); ++i) {
-      Leaf& s = sides[full.descriptors[i].Bit(bit)];
-      s.descriptors.push_back(full.descriptors[i]);
-      s.frames.push_back(full.frames[i]);
-      s.features.push_back(full.features[i]);
-    }
+    sides[0].reserve(full.size() - ones);
+    sides[1].reserve(ones);
+    for (const Entry& e : full) sides[e.descriptor.Bit(bit)].push_back(e);
     // Child 0 reuses the leaf's slot, child 1 takes a new one; children are adjacent nodes.
     const auto first_child = static_cast<std::uint32_t>(nodes_.size());
     const auto new_slot = static_cast<std::uint32_t>(leaves_.size());
@@ -149,9 +147,8 @@ void HbstTree::SplitRecursively(std::uint32_t root) {
 std::size_t HbstTree::MemoryBytes() const {
   std::size_t bytes = nodes_.capacity() * sizeof(Node) + (depth_.capacity() + parent_.capacity()) * sizeof(std::uint32_t) +
                       leaves_.capacity() * sizeof(Leaf) + (touched_.capacity() + scratch_leaves_.capacity()) * sizeof(std::uint32_t);
-  for (const Leaf& l : leaves_)
-    bytes += l.descriptors.capacity() * sizeof(Descriptor256) + l.frames.capacity() * sizeof(FrameId) +
-             l.features.capacity() * sizeof(std::uint32_t);
+  bytes += scratch_descriptors_.capacity() * sizeof(Descriptor256);
+  for (const Leaf& l : leaves_) bytes += l.capacity() * sizeof(Entry);
   return bytes;
 }
 

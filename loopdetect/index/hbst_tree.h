@@ -56,16 +56,19 @@ class HbstTree {
   }
   std::uint32_t parent(std::uint32_t node) const { return parent_[node]; }
 
-  // A leaf's entries, in insertion order: descriptor, frame id and feature index in its frame.
+  // A leaf's entries, in insertion order.
+  struct Entry {
+    Descriptor256 descriptor;
+    FrameId frame;
+    std::uint32_t feature;  // index of the descriptor in its frame
+  };
   struct LeafView {
-    const Descriptor256* descriptors;
-    const FrameId* frames;
-    const std::uint32_t* features;
+    const Entry* entries;
     std::size_t size;
   };
   LeafView leaf(std::uint32_t node) const {
-    const Leaf& l = leaves_[nodes_[node].index];
-    return {l.descriptors.data(), l.frames.data(), l.features.data(), l.descriptors.size()};
+    const std::vector<Entry>& l = leaves_[nodes_[node].index];
+    return {l.data(), l.size()};
   }
 
   std::size_t MemoryBytes() const;
@@ -76,12 +79,9 @@ class HbstTree {
     std::int32_t bit = -1;     // tested bit; -1 for a leaf
     std::uint32_t index = 0;   // inner: child 0 (child 1 is index + 1); leaf: slot in leaves_
   };
-  // Struct of arrays so that matching scans contiguous descriptors.
-  struct Leaf {
-    std::vector<Descriptor256> descriptors;
-    std::vector<FrameId> frames;
-    std::vector<std::uint32_t> features;
-  };
+  // One array per leaf, entries interleaved: a query touches one allocation per leaf and scans it
+  // in order.
+  using Leaf = std::vector<Entry>;
 
   // Splits `node` if it is a leaf over max_leaf_size that a bit splits evenly enough, then its
   // children in turn.
@@ -95,6 +95,7 @@ class HbstTree {
   std::size_t num_leaves_ = 0;
   std::vector<std::uint32_t> touched_;  // AddFrame scratch: leaves that received descriptors
   std::vector<std::uint32_t> scratch_leaves_;  // AddFrame scratch: leaf of each descriptor
+  std::vector<Descriptor256> scratch_descriptors_;  // split scratch: the leaf's descriptors
 };
 
 }  // namespace loopdetect::internal

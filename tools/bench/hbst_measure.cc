@@ -37,6 +37,11 @@ struct Frames {
   std::vector<std::vector<Descriptor256>> descriptors;
 };
 
+double Median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
 double Seconds() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 int Extract(const std::string& out, int frames, unsigned seed, const std::vector<std::string>& images) {
@@ -165,6 +170,7 @@ int Measure(const std::string& path, int queries, const std::vector<int>& checkp
             tree.AddFrame(static_cast<FrameId>(added), frames.descriptors[added].data(), frames.descriptors[added].size());
           }
           double describe_seconds = 0, query_seconds = 0;
+          std::vector<double> query_times;
           std::vector<std::vector<QueryResult>> results;
           for (int q = 0; q < queries; ++q) {
             const double t0 = Seconds();
@@ -172,8 +178,12 @@ int Measure(const std::string& path, int queries, const std::vector<int>& checkp
             const double t1 = Seconds();
             results.push_back(index->Query(described, 10, static_cast<std::int64_t>(added) - 1));
             query_seconds += Seconds() - t1;
+            query_times.push_back(Seconds() - t1);
             describe_seconds += t1 - t0;
           }
+          int top1_all = 0;
+          for (int q = 0; q < queries; ++q)
+            top1_all += !results[q].empty() && frames.source[results[q][0].frame] == frames.source[first_query + q];
           double depth_sum = 0;
           std::size_t leaf_count = 0, entries = 0, oversized = 0, oversized_entries = 0, at_max_depth = 0;
           for (std::uint32_t n = 0; n < tree.num_nodes(); ++n)
@@ -197,7 +207,7 @@ int Measure(const std::string& path, int queries, const std::vector<int>& checkp
             for (std::size_t i = 0; i < query.size(); ++i) {
               const auto view = tree.leaf(tree.Descend(query[i]));
               int leaf_min = 1000;
-              for (std::size_t j = 0; j < view.size; ++j) leaf_min = std::min(leaf_min, HammingDistance(query[i], view.descriptors[j]));
+              for (std::size_t j = 0; j < view.size; ++j) leaf_min = std::min(leaf_min, HammingDistance(query[i], view.entries[j].descriptor));
               if (t.nn[i] <= dist) {
                 ++nn_true;
                 if (leaf_min == t.nn[i]) ++nn_found;
@@ -217,11 +227,12 @@ int Measure(const std::string& path, int queries, const std::vector<int>& checkp
             top1_bf += frames.source[bf_best] == src;
             ++top1_n;
           }
-          std::printf("%6zu %4d %.2f %2d | %.3f %.3f %.3f %.3f | %zu %.1f %.0f over=%zu(%.2f,%zu@depth) | ", added, leaf, tol, dist, 1e3 * add_seconds / added,
+          std::printf("%6zu %4d %.2f %2d | %.3f %.3f %.3f %.3f(median %.3f) | %zu %.1f %.0f over=%zu(%.2f,%zu@depth) | ", added, leaf, tol, dist, 1e3 * add_seconds / added,
                       1e3 * tail_seconds / std::max<std::size_t>(1, target - tail_from), 1e3 * describe_seconds / queries,
-                      1e3 * query_seconds / queries, leaf_count, depth_sum / std::max<std::size_t>(1, entries),
+                      1e3 * query_seconds / queries, 1e3 * Median(query_times), leaf_count, depth_sum / std::max<std::size_t>(1, entries),
                       index->MemoryBytes() / 1e6, oversized, static_cast<double>(oversized_entries) / std::max<std::size_t>(1, entries),
                       at_max_depth);
+          std::printf("top1_src_all=%d/%d | ", top1_all, queries);
           if (top1_n > 0)
             std::printf("%.3f %.3f %d/%d %d/%d\n", static_cast<double>(nn_found) / std::max<std::size_t>(1, nn_true),
                         static_cast<double>(hbst_votes) / std::max<std::size_t>(1, bf_votes), top1_hbst, top1_n, top1_bf, top1_n);
