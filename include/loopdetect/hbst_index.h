@@ -18,6 +18,10 @@
 
 namespace loopdetect {
 
+// Defaults from tools/bench/hbst_measure.cc on ORB (1000 features) of 20k warped views of 126
+// real photos: leaf 100 finds 37 % of the true nearest neighbours within 25 bits at 5k frames
+// (50: 34 %, 200: 40 %, 400: 44 %) at ~1.1 ms per 1000-descriptor query; the balance tolerance
+// and the depth limit never bound on ORB (mean leaf depth 13..19).
 struct HbstOptions {
   // A leaf holding more descriptors than this is split (when a bit that splits it evenly enough
   // exists and max_depth allows), descriptors (>= 1). Smaller: faster queries, fewer true

@@ -166,8 +166,9 @@ class HbstIndex final : public PlaceIndex {
     const auto id = static_cast<FrameId>(size());
     descriptors_.insert(descriptors_.end(), frame.descriptors.begin(), frame.descriptors.end());
     frame_offsets_.push_back(descriptors_.size());
-    const std::vector<std::uint32_t> leaves = LeavesOf(tree_, frame);
-    tree_.AddFrame(id, frame.descriptors.data(), frame.descriptors.size(), leaves.data());
+    // Descends from the root rather than from frame.groups: groups from before a Deserialize or
+    // from another index would misplace descriptors for good, not just for one query.
+    tree_.AddFrame(id, frame.descriptors.data(), frame.descriptors.size());
     return id;
   }
 
