@@ -11,7 +11,12 @@
 //   added descriptors: NN recall (query descriptors whose nearest neighbour is within the
 //   threshold and whose leaf holds a descriptor at that distance), vote recall (HBST votes /
 //   brute-force votes) and top-1 source agreement.
+// geometry <in.bin> <frames> <queries> <leaf>: correct matches (by the known warps) between the
+//   last `queries` frames and the first `frames` of the same source, per Hamming threshold, and
+//   the fraction of correct ones in the same HBST leaf.
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -35,7 +40,11 @@ namespace {
 struct Frames {
   std::vector<std::uint32_t> source;
   std::vector<std::vector<Descriptor256>> descriptors;
+  // Files with kGeometry: per frame the warp (2x3, source -> frame pixels) and keypoint centres.
+  std::vector<std::array<double, 6>> warp;
+  std::vector<std::vector<std::pair<float, float>>> keypoints;
 };
+constexpr std::uint64_t kGeometry = std::uint64_t{1} << 63;
 
 double Median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -56,7 +65,7 @@ int Extract(const std::string& out, int frames, unsigned seed, const std::vector
   std::uniform_real_distribution<double> angle(-15, 15), scale(0.8, 1.25), shift(-40, 40), gain(0.7, 1.3), offset(-20, 20);
   FeatureExtractor extractor;
   std::ofstream file(out, std::ios::binary);
-  const std::uint64_t n = frames;
+  const std::uint64_t n = static_cast<std::uint64_t>(frames) | kGeometry;
   file.write(reinterpret_cast<const char*>(&n), 8);
   double start = Seconds();
   for (int f = 0; f < frames; ++f) {
@@ -73,6 +82,12 @@ int Extract(const std::string& out, int frames, unsigned seed, const std::vector
     file.write(reinterpret_cast<const char*>(&s), 4);
     file.write(reinterpret_cast<const char*>(&count), 4);
     file.write(reinterpret_cast<const char*>(features.descriptors.data()), count * sizeof(Descriptor256));
+    file.write(reinterpret_cast<const char*>(m.ptr<double>(0)), 3 * sizeof(double));
+    file.write(reinterpret_cast<const char*>(m.ptr<double>(1)), 3 * sizeof(double));
+    for (const Keypoint& k : features.keypoints) {
+      file.write(reinterpret_cast<const char*>(&k.x), 4);
+      file.write(reinterpret_cast<const char*>(&k.y), 4);
+    }
     if ((f + 1) % 1000 == 0) std::fprintf(stderr, "%d frames, %.1f s\n", f + 1, Seconds() - start);
   }
   std::printf("%zu images, %d frames\n", grey.size(), frames);
@@ -83,6 +98,8 @@ Frames Load(const std::string& path) {
   std::ifstream file(path, std::ios::binary);
   std::uint64_t n = 0;
   file.read(reinterpret_cast<char*>(&n), 8);
+  const bool geometry = (n & kGeometry) != 0;
+  n &= ~kGeometry;
   Frames frames;
   for (std::uint64_t f = 0; f < n; ++f) {
     std::uint32_t s = 0, count = 0;
@@ -90,6 +107,17 @@ Frames Load(const std::string& path) {
     file.read(reinterpret_cast<char*>(&count), 4);
     std::vector<Descriptor256> d(count);
     file.read(reinterpret_cast<char*>(d.data()), count * sizeof(Descriptor256));
+    if (geometry) {
+      std::array<double, 6> w;
+      file.read(reinterpret_cast<char*>(w.data()), sizeof(w));
+      std::vector<std::pair<float, float>> k(count);
+      for (auto& p : k) {
+        file.read(reinterpret_cast<char*>(&p.first), 4);
+        file.read(reinterpret_cast<char*>(&p.second), 4);
+      }
+      frames.warp.push_back(w);
+      frames.keypoints.push_back(std::move(k));
+    }
     frames.source.push_back(s);
     frames.descriptors.push_back(std::move(d));
   }
@@ -246,6 +274,73 @@ int Measure(const std::string& path, int queries, const std::vector<int>& checkp
   return 0;
 }
 
+// Correct matches (keypoints agree with the known warps within 3 px) between each query and the
+// added frames of the same source image: per distance threshold, how many nearest-neighbour
+// matches are correct, and how many correct ones fall in the same HBST leaf (what the direct
+// index lets verification compare).
+int Geometry(const std::string& path, int db_frames, int queries, int leaf) {
+  const Frames frames = Load(path);
+  if (frames.warp.empty()) {
+    std::fprintf(stderr, "%s has no geometry\n", path.c_str());
+    return 1;
+  }
+  HbstOptions o;
+  o.max_leaf_size = leaf;
+  internal::HbstTree tree(o);
+  for (int f = 0; f < db_frames; ++f) tree.AddFrame(f, frames.descriptors[f].data(), frames.descriptors[f].size());
+  const int thresholds[] = {16, 25, 32, 40, 50, 64};
+  std::size_t nn[6] = {}, correct[6] = {}, same_leaf[6] = {}, pairs = 0;
+  const std::size_t first_query = frames.descriptors.size() - queries;
+  auto invert = [](const std::array<double, 6>& m) {
+    const double det = m[0] * m[4] - m[1] * m[3];
+    std::array<double, 6> r{m[4] / det, -m[1] / det, 0, -m[3] / det, m[0] / det, 0};
+    r[2] = -(r[0] * m[2] + r[1] * m[5]);
+    r[5] = -(r[3] * m[2] + r[4] * m[5]);
+    return r;
+  };
+  for (std::size_t q = first_query; q < frames.descriptors.size(); ++q) {
+    const auto& qd = frames.descriptors[q];
+    std::vector<std::uint32_t> q_leaf(qd.size());
+    tree.DescendAll(qd.data(), qd.size(), q_leaf.data());
+    const std::array<double, 6> to_source = invert(frames.warp[q]);
+    for (int f = 0; f < db_frames; ++f) {
+      if (frames.source[f] != frames.source[q]) continue;
+      ++pairs;
+      const auto& fd = frames.descriptors[f];
+      const auto& w = frames.warp[f];
+      for (std::size_t i = 0; i < qd.size(); ++i) {
+        int best = 1000;
+        std::size_t best_j = 0;
+        for (std::size_t j = 0; j < fd.size(); ++j) {
+          const int d = HammingDistance(qd[i], fd[j]);
+          if (d < best) {
+            best = d;
+            best_j = j;
+          }
+        }
+        const auto [qx, qy] = frames.keypoints[q][i];
+        const double sx = to_source[0] * qx + to_source[1] * qy + to_source[2], sy = to_source[3] * qx + to_source[4] * qy + to_source[5];
+        const double fx = w[0] * sx + w[1] * sy + w[2], fy = w[3] * sx + w[4] * sy + w[5];
+        const auto [kx, ky] = frames.keypoints[f][best_j];
+        const bool ok = std::hypot(fx - kx, fy - ky) < 3.0;
+        const bool leaf_ok = tree.Descend(fd[best_j]) == q_leaf[i];
+        for (int t = 0; t < 6; ++t) {
+          if (best > thresholds[t]) continue;
+          ++nn[t];
+          correct[t] += ok;
+          same_leaf[t] += ok && leaf_ok;
+        }
+      }
+    }
+  }
+  std::printf("%d frames, %d queries, leaf %d, %zu same-source pairs\n", db_frames, queries, leaf, pairs);
+  std::printf("thr | NN matches/pair  correct/pair  precision | correct in same leaf\n");
+  for (int t = 0; t < 6; ++t)
+    std::printf("%3d | %8.1f %8.1f %6.3f | %.3f\n", thresholds[t], static_cast<double>(nn[t]) / pairs, static_cast<double>(correct[t]) / pairs,
+                static_cast<double>(correct[t]) / std::max<std::size_t>(1, nn[t]), static_cast<double>(same_leaf[t]) / std::max<std::size_t>(1, correct[t]));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -254,6 +349,7 @@ int main(int argc, char** argv) {
   if (argc == 9 && std::string(argv[1]) == "measure")
     return Measure(argv[2], std::atoi(argv[3]), List<int>(argv[4]), List<int>(argv[5]), List<double>(argv[6]), List<int>(argv[7]),
                    std::atoi(argv[8]));
+  if (argc == 6 && std::string(argv[1]) == "geometry") return Geometry(argv[2], std::atoi(argv[3]), std::atoi(argv[4]), std::atoi(argv[5]));
   std::fprintf(stderr, "usage: extract <out.bin> <frames> <seed> <image>... | measure <in.bin> <queries> <checkpoints> <leaves> "
                        "<tolerances> <distances> <recall_queries>\n");
   return 2;
