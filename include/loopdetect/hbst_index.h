@@ -9,7 +9,11 @@
 // least one match in the other frame, in [0, 1]. A match is a pair of descriptors within
 // max_distance that descend to the same leaf of the tree as it is at the time of the call, i.e.
 // exactly the pairs HBST compares; Groups() and IndexedFrame::groups use the same leaves, so the
-// direct-index verification compares exactly these pairs too.
+// direct-index verification compares exactly these pairs too. Score(a, b) is not symmetric (it
+// counts a's descriptors). Queries start each descent at the leaf the frame's groups name (a
+// node stays on a descriptor's path as leaves split), so describe again after Deserialize.
+// Serialize's body holds the Description, the frames' descriptors and nothing else: Deserialize
+// replays the adds, which rebuilds the identical tree.
 #pragma once
 
 #include <memory>
@@ -21,7 +25,8 @@ namespace loopdetect {
 // Defaults from tools/bench/hbst_measure.cc on ORB (1000 features) of 20k warped views of 126
 // real photos: leaf 100 finds 37 % of the true nearest neighbours within 25 bits at 5k frames
 // (50: 34 %, 200: 40 %, 400: 44 %) at ~1.1 ms per 1000-descriptor query; the balance tolerance
-// and the depth limit never bound on ORB (mean leaf depth 13..19).
+// and the depth limit never bound on ORB (mean leaf depth 13..19). Of nearest-neighbour matches
+// within 25 bits between views of one image 94 % are correct (by the known warp), 84 % within 50.
 struct HbstOptions {
   // A leaf holding more descriptors than this is split (when a bit that splits it evenly enough
   // exists and max_depth allows), descriptors (>= 1). Smaller: faster queries, fewer true

@@ -83,13 +83,9 @@ void HbstTree::DescendAll(const Descriptor256* descriptors, std::size_t count, s
   for (; i < count; ++i) leaves[i] = Descend(descriptors[i]);
 }
 
-void HbstTree::AddFrame(FrameId frame, const Descriptor256* descriptors, std::size_t count, const std::uint32_t* leaves) {
+void HbstTree::AddFrame(FrameId frame, const Descriptor256* descriptors, std::size_t count) {
   scratch_leaves_.resize(count);
-  if (leaves == nullptr) {
-    DescendAll(descriptors, count, scratch_leaves_.data());
-  } else {
-    for (std::size_t i = 0; i < count; ++i) scratch_leaves_[i] = Descend(descriptors[i], leaves[i]);
-  }
+  DescendAll(descriptors, count, scratch_leaves_.data());
   touched_.clear();
   for (std::size_t i = 0; i < count; ++i) {
     const std::uint32_t node = scratch_leaves_[i];

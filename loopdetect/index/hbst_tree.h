@@ -28,11 +28,9 @@ class HbstTree {
   explicit HbstTree(const HbstOptions& options);
 
   // Inserts the descriptors of `frame` (feature i = descriptors[i]) into the leaves they descend
-  // to, then splits every leaf that outgrew max_leaf_size, recursively. `leaves`, when not null,
-  // holds for each descriptor a node on its path (e.g. its leaf before the last few adds), where
-  // its descent continues. The tree after a sequence of AddFrame calls depends only on that
-  // sequence of descriptors.
-  void AddFrame(FrameId frame, const Descriptor256* descriptors, std::size_t count, const std::uint32_t* leaves = nullptr);
+  // to, then splits every leaf that outgrew max_leaf_size, recursively. The tree after a sequence
+  // of AddFrame calls depends only on that sequence of descriptors.
+  void AddFrame(FrameId frame, const Descriptor256* descriptors, std::size_t count);
 
   // The leaf `d` descends to from `node`, which must be on its path (node 0, the root, always is).
   // A node stays on a descriptor's path for ever (the tree only grows by splitting leaves), so a
