@@ -385,6 +385,11 @@ TEST(HbstIndex, DeserializeRefusesAnotherDescriptionAndCorruptBodies) {
   } catch (const FormatError& e) {
     EXPECT_NE(std::string(e.what()).find("checkpoint.bin"), std::string::npos) << e.what();
   }
+  // Every truncation fails cleanly (the descriptors come last, so even a cut inside them is seen).
+  for (std::size_t cut = 0; cut < body.size(); cut += 7) {
+    auto fresh = MakeHbstIndex(o);
+    EXPECT_THROW(DeserializeIndex(fresh.get(), body.substr(0, cut)), FormatError) << cut;
+  }
   // Offsets that do not cover the descriptors: bump the last offset (just before the descriptor
   // count and the descriptors).
   std::string corrupt = body;
