@@ -97,15 +97,7 @@ void SaveTrainedVocabulary(const RunConfig& config, const std::shared_ptr<const 
 }
 
 std::unique_ptr<PlaceIndex> MakeRunIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary) {
-  switch (config.index.method) {
-    case IndexMethod::kVocabularyTree:
-      if (!vocabulary) throw InvalidArgumentError("index.method vocabulary_tree needs a vocabulary");
-      return std::make_unique<VocabularyTreeIndex>(vocabulary, config.detector.direct_index_levels_up);
-    case IndexMethod::kHashBow:
-    case IndexMethod::kHbst:
-      break;
-  }
-  throw InvalidArgumentError("index.method " + ToString(config.index.method) + " is not available yet");
+  return MakePlaceIndex(config.index, vocabulary, config.detector.direct_index_levels_up);
 }
 
 }  // namespace loopdetect::cli

@@ -11,7 +11,7 @@
 #include "loopdetect/features.h"
 #include "loopdetect/ground_truth.h"
 #include "loopdetect/loop_detector.h"
-#include "loopdetect/place_index.h"
+#include "loopdetect/place_index_options.h"
 #include "loopdetect/vocabulary.h"
 
 namespace loopdetect {
@@ -36,19 +36,14 @@ struct VocabularyConfig {
   int train_step = 3;
 };
 
-// The place index (index: section): which method, and its own options.
-struct IndexConfig {
-  // vocabulary_tree (needs vocabulary.file or trains one on the sequence first), hashbow or hbst
-  // (online: no training pass, no vocabulary).
-  IndexMethod method = IndexMethod::kVocabularyTree;
-};
-
 struct RunConfig {
   // Also holds the odometry: section (dataset.simulate_odometry, dataset.odometry_simulation).
   DatasetOptions dataset;
   FeatureExtractorOptions features;
   VocabularyConfig vocabulary;
-  IndexConfig index;
+  // index.method vocabulary_tree needs vocabulary.file or trains one on the sequence first;
+  // hashbow (random bits) and hbst run online: no training pass, no vocabulary.
+  PlaceIndexOptions index;
   LoopDetectorOptions detector;
   GroundTruthOptions ground_truth;
   // External ground truth ("row col" pair list); empty = derive it from the poses.

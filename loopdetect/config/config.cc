@@ -87,6 +87,32 @@ Binding BindString(const std::string& key, T RunConfig::*section, std::string T:
           [=](const RunConfig& c) { return (c.*section).*field; }};
 }
 
+// Fields of nested options (index.hbst.max_leaf_size): `ref` names the field of a configuration.
+void ParseInto(const std::string& v, int* out) {
+  const long long x = ParseInteger(v);
+  if (x < INT32_MIN || x > INT32_MAX) throw InvalidArgumentError("integer out of range: " + v);
+  *out = static_cast<int>(x);
+}
+void ParseInto(const std::string& v, double* out) { *out = ParseReal(v); }
+void ParseInto(const std::string& v, bool* out) { *out = ParseBool(v); }
+void ParseInto(const std::string& v, std::string* out) { *out = v; }
+void ParseInto(const std::string& v, std::uint64_t* out) {
+  const long long x = ParseInteger(v);
+  if (x < 0) throw InvalidArgumentError("expected an integer >= 0, got '" + v + "'");
+  *out = static_cast<std::uint64_t>(x);
+}
+std::string FormatValue(int v) { return std::to_string(v); }
+std::string FormatValue(double v) { return FormatReal(v); }
+std::string FormatValue(bool v) { return v ? "true" : "false"; }
+std::string FormatValue(const std::string& v) { return v; }
+std::string FormatValue(std::uint64_t v) { return std::to_string(v); }
+
+template <typename F>
+Binding BindField(const std::string& key, F& (*ref)(RunConfig&)) {
+  return {key, [=](RunConfig& c, const std::string& v) { ParseInto(v, &ref(c)); },
+          [=](const RunConfig& c) { return FormatValue(ref(const_cast<RunConfig&>(c))); }};
+}
+
 // Generic accessor-based binding for nested fields and enums.
 Binding Bind(const std::string& key, std::function<void(RunConfig&, const std::string&)> set,
              std::function<std::string(const RunConfig&)> get) {
@@ -205,6 +231,11 @@ std::vector<Binding> MakeBindings() {
   // index
   b.push_back(Bind("index.method", [](RunConfig& c, const std::string& v) { c.index.method = ParseIndexMethod(Trim(v)); },
                    [](const RunConfig& c) { return ToString(c.index.method); }));
+  b.push_back(BindField<int>("index.hbst.max_leaf_size", [](RunConfig& c) -> int& { return c.index.hbst.max_leaf_size; }));
+  b.push_back(BindField<int>("index.hbst.max_distance", [](RunConfig& c) -> int& { return c.index.hbst.max_distance; }));
+  b.push_back(BindField<int>("index.hbst.max_depth", [](RunConfig& c) -> int& { return c.index.hbst.max_depth; }));
+  b.push_back(BindField<double>("index.hbst.split_balance_tolerance",
+                                [](RunConfig& c) -> double& { return c.index.hbst.split_balance_tolerance; }));
   // detector
   b.push_back(Bind("detector.mode", [](RunConfig& c, const std::string& v) { c.detector.mode = ParseDetectorMode(Trim(v)); },
                    [](const RunConfig& c) { return std::string(ToString(c.detector.mode)); }));
@@ -458,6 +489,7 @@ void AddRangeProblems(const RunConfig& config, std::vector<std::string>* out) {
   AddCheckProblems("odometry", [&] { config.dataset.odometry_simulation.Check(); }, &problems);
   AddCheckProblems("features", [&] { config.features.Check(); }, &problems);
   AddCheckProblems("vocabulary", [&] { config.vocabulary.train.Check(); }, &problems);
+  AddCheckProblems("index", [&] { config.index.Check(); }, &problems);
   if (config.vocabulary.train_step < 1) problems.push_back("vocabulary: train_step must be >= 1");
   AddCheckProblems("detector", [&] {
     LoopDetectorOptions o = config.detector;

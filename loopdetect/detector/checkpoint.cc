@@ -221,8 +221,9 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
     if (i > 0 && !(words[i] > words[i - 1])) in.Fail("previous bag of words is not sorted");
     d.last.bow.entries.push_back({words[i], weights[i]});
   }
-  // Methods that score descriptors (hbst) score against the previous frame's.
-  if (frames > 0) d.last.descriptors = d.frame_features.back().descriptors;
+  // Methods that score descriptors rather than words (hbst) describe the previous frame again,
+  // against the loaded index (their scores do not depend on when a frame was described).
+  if (frames > 0 && d.last.bow.empty()) d.last = d.index->Describe(d.frame_features.back().descriptors);
   // The window drives the next detections (entries are incremented): only a state that
   // processing can reach is accepted.
   const auto window = in.Get<TemporalWindow::State>();
