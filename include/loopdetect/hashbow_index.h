@@ -1,0 +1,107 @@
+// HashBoW: a bag of words whose words are hash codes of selected descriptor bits. A descriptor's
+// word in one hash table is the number whose bit j is the descriptor's bit positions[j]; random
+// positions need no training, trained positions maximise the entropy of the codes on training
+// descriptors. Words are weighted (TF-IDF with the IDF of the frames added so far) and scored
+// like the vocabulary tree's, through an inverted index keyed by code.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "loopdetect/descriptor.h"
+#include "loopdetect/place_index.h"
+#include "loopdetect/scoring.h"
+
+namespace loopdetect {
+
+enum class HashBowBitSelection { kRandom, kTrained };
+
+std::string ToString(HashBowBitSelection selection);  // "random", "trained"
+// Case-insensitive; InvalidArgumentError listing the valid names.
+HashBowBitSelection ParseHashBowBitSelection(const std::string& name);
+
+// The selected bit positions of every hash table.
+struct HashBowBits {
+  // Bits per table (= code length), 4..24.
+  int bits_per_table = 0;
+  // Table t uses positions[t * bits_per_table .. (t + 1) * bits_per_table): descriptor bit
+  // indices 0..255, distinct within a table; code bit j = descriptor bit positions[j].
+  std::vector<std::uint16_t> positions;
+
+  int num_tables() const { return bits_per_table > 0 ? static_cast<int>(positions.size()) / bits_per_table : 0; }
+  // Hash64 of bits_per_table and the positions (the index's Description records it).
+  std::uint64_t checksum() const;
+  // InvalidArgumentError (prefixed with `what`) unless bits_per_table is in 4..24, the positions
+  // fill 1..8 whole tables and each table's positions are distinct and < 256.
+  void Check(const std::string& what) const;
+
+  friend bool operator==(const HashBowBits& a, const HashBowBits& b) {
+    return a.bits_per_table == b.bits_per_table && a.positions == b.positions;
+  }
+  friend bool operator!=(const HashBowBits& a, const HashBowBits& b) { return !(a == b); }
+};
+
+struct HashBowOptions {
+  // Code length per hash table, bits (4..24): 2^bits possible words per table. Fewer bits merge
+  // more unrelated descriptors into a word; more bits split one physical point whose descriptors
+  // differ in a selected bit (a bit flips between views with probability ~0.1-0.2 on ORB). 12
+  // had the best retrieval on UKBench-56 among 8..20 (see the measurements in hashbow_index.cc).
+  int bits = 12;
+  HashBowBitSelection bit_selection = HashBowBitSelection::kRandom;
+  // Seed of the random bit positions (kRandom); same seed -> same positions on every platform.
+  std::uint64_t seed = 0;
+  // File written by SaveHashBowBits (kTrained; MakeHashBowIndex(options) loads it). Its bits per
+  // table and table count must equal `bits` and `num_tables`.
+  std::string bits_file;
+  // Independent hash tables (1..8), each with its own bit positions; a descriptor adds one word
+  // per table, so a point whose descriptors differ in a selected bit of one table can still share
+  // the word of another. Costs num_tables times the postings, add and query time.
+  int num_tables = 1;
+  // Similarity of two weighted code histograms (any ScoringType; same semantics as the tree's).
+  ScoringType scoring = ScoringType::kL1;
+  // DBoW2's weightings: tf-idf (count x idf), tf (count), idf (idf once per word), binary (1).
+  // The IDF of a word is log((1 + N) / (1 + n)) + 1 with N frames added and n of them holding
+  // the word: positive for every word, 1 for all words of the first frame. A frame's weights are
+  // fixed when it is described (the IDF of the frames before it); a query uses the current IDF.
+  WeightingType weighting = WeightingType::kTfIdf;
+  // Direct index: features are grouped by the first `group_bits` selected bits of table 0
+  // (code bits 0..group_bits-1), 0..bits; 0 = one group (verification compares all features).
+  // More bits = fewer comparisons but more true matches lost to a flipped bit.
+  int group_bits = 4;
+
+  // Throws InvalidArgumentError listing every out-of-range field.
+  void Check() const;
+};
+
+// Code of `d` under `bits` positions: bit j of the result is d.Bit(positions[j]).
+inline std::uint32_t HashBowCode(const Descriptor256& d, const std::uint16_t* positions, int bits) {
+  std::uint32_t code = 0;
+  for (int j = 0; j < bits; ++j) code |= static_cast<std::uint32_t>((d.words[positions[j] >> 6] >> (positions[j] & 63)) & 1u) << j;
+  return code;
+}
+
+// `num_tables` tables of `bits` distinct positions each, drawn uniformly with `seed`.
+HashBowBits RandomHashBowBits(int bits, int num_tables, std::uint64_t seed);
+
+// Greedy entropy maximisation: each table starts empty and repeatedly adds the position that most
+// increases the entropy of the code distribution over `training` (ties: the lowest position).
+// Table t > 0 picks among positions unused by earlier tables, so tables are independent bit sets
+// (bits * num_tables <= 256). InvalidArgumentError on empty training or bad sizes.
+HashBowBits TrainHashBowBits(const std::vector<Descriptor256>& training, int bits, int num_tables = 1);
+
+// Binary file: magic "LDHBITS\x1a", version, bits per table, table count, positions, checksum.
+// Written atomically (IoError on failure). Load: IoError when it cannot be read, FormatError
+// naming the file when it is not a bits file, truncated, corrupt or holds invalid positions.
+void SaveHashBowBits(const HashBowBits& bits, const std::string& path);
+HashBowBits LoadHashBowBits(const std::string& path);
+
+// The index with random positions (kRandom) or those of options.bits_file (kTrained).
+// InvalidArgumentError on bad options; IoError / FormatError from the bits file.
+std::unique_ptr<PlaceIndex> MakeHashBowIndex(const HashBowOptions& options);
+// The index with the given positions (options.bit_selection must be kTrained; `bits` must match
+// options.bits and options.num_tables; options.bits_file is ignored).
+std::unique_ptr<PlaceIndex> MakeHashBowIndex(const HashBowOptions& options, const HashBowBits& bits);
+
+}  // namespace loopdetect
