@@ -176,44 +176,6 @@ int main(int argc, char** argv) {
     }
   }
 
-  if (what == "all" || what == "idf") {
-    // Frozen IDF (each frame weighted with the IDF of the frames before it) against weights that
-    // all use the final IDF (a second index fed frames described by the first, full one).
-    for (int bits : {12, 16}) {
-      for (int tables : {1, 4}) {
-        for (WeightingType w : {WeightingType::kTfIdf, WeightingType::kTf}) {
-          double frozen = 0, consistent = 0, frozen1 = 0, consistent1 = 0;
-          for (int seed = 0; seed < 5; ++seed) {
-            HashBowOptions o;
-            o.bits = bits;
-            o.num_tables = tables;
-            o.weighting = w;
-            o.seed = seed;
-            o.group_bits = 0;
-            auto full = MakeHashBowIndex(o);
-            const RetrievalScores a = Retrieval(full.get(), images, groups);
-            auto second = MakeHashBowIndex(o);
-            for (const auto& f : images) second->Add(full->Describe(f.descriptors));
-            std::vector<std::vector<int>> rankings;
-            for (std::size_t q = 0; q < images.size(); ++q) {
-              std::vector<int> r;
-              for (const QueryResult& x : second->Query(full->Describe(images[q].descriptors), 56, 56))
-                if (x.frame != q) r.push_back(static_cast<int>(x.frame));
-              rankings.push_back(r);
-            }
-            const RetrievalScores b = ScoreRankings(rankings, groups);
-            frozen += a.mean_average_precision / 5;
-            consistent += b.mean_average_precision / 5;
-            frozen1 += a.top1_accuracy / 5;
-            consistent1 += b.top1_accuracy / 5;
-          }
-          std::printf("bits=%d tables=%d %-7s mAP frozen %.3f final-idf %.3f | top1 frozen %.3f final-idf %.3f\n", bits, tables,
-                      ToString(w).c_str(), frozen, consistent, frozen1, consistent1);
-        }
-      }
-    }
-  }
-
   if (what == "all" || what == "grouping") {
     // Same-object pairs: views 0-1, 1-2, 2-3 of each object.
     GeometricVerificationOptions exhaustive;

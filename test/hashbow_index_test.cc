@@ -123,8 +123,18 @@ TEST(HashBowDescribe, TfIdfUsesTheSmoothedIdfOfTheFramesAddedSoFar) {
   const double idf9 = std::log(2.0) + 1.0;
   EXPECT_NEAR(second.bow.entries[0].weight, 1.0 / (1.0 + idf9), 1e-12);
   EXPECT_NEAR(second.bow.entries[1].weight, idf9 / (1.0 + idf9), 1e-12);
-  // The first frame keeps the weights it was described with.
-  EXPECT_NEAR(index->ScoreAdded(first, 0), 1.0, 1e-6);
+  index->Add(second);
+  // N = 2: word 3 in 2 frames (idf 1), word 7 in 1 (idf log(3/2) + 1), word 9 in 1. Frame 0 is
+  // re-weighted with the current IDF: (2/3, 1/3 idf7) / (2/3 + 1/3 idf7). A query holding only
+  // word 7 (weight 1) scores L1 = 1 - (|1 - w7| + w3) / 2 = w7 against it.
+  const double idf7 = std::log(1.5) + 1.0;
+  const double w7 = idf7 / (2.0 + idf7);
+  const IndexedFrame seven = index->Describe({LowByte(7)});
+  EXPECT_NEAR(index->ScoreAdded(seven, 0), w7, 1e-7);
+  const auto results = index->Query(seven, 5, 5);
+  ASSERT_EQ(results.size(), 1u);  // frame 1 has no word 7
+  EXPECT_EQ(results[0].frame, 0u);
+  EXPECT_NEAR(results[0].score, w7, 1e-7);
   // L2 scoring normalises to unit L2 norm; binary weighting gives equal weights.
   o.scoring = ScoringType::kL2;
   o.weighting = WeightingType::kBinary;
@@ -281,10 +291,9 @@ TEST(HashBowOptionsTest, CheckListsEveryBadField) {
 struct Oracle {
   HashBowOptions options;
   HashBowBits bits;
-  std::vector<std::map<WordId, double>> frames;  // stored (float-rounded) weights
-  std::map<WordId, int> holding;                 // frames holding each word
+  std::vector<std::map<WordId, double>> terms;  // per added frame: word -> stored term (float)
 
-  std::map<WordId, double> Weigh(const std::vector<Descriptor256>& descriptors) const {
+  std::map<WordId, double> Terms(const std::vector<Descriptor256>& descriptors) const {
     std::map<WordId, int> counts;
     const int b = bits.bits_per_table;
     for (const auto& d : descriptors) {
@@ -295,17 +304,19 @@ struct Oracle {
         ++counts[(static_cast<WordId>(t) << b) + code];
       }
     }
+    const bool counted = options.weighting == WeightingType::kTfIdf || options.weighting == WeightingType::kTf;
     std::map<WordId, double> v;
-    const double n = static_cast<double>(frames.size());
-    for (const auto& [w, c] : counts) {
-      const auto it = holding.find(w);
-      const double idf = std::log((1.0 + n) / (1.0 + (it == holding.end() ? 0 : it->second))) + 1.0;
-      switch (options.weighting) {
-        case WeightingType::kTfIdf: v[w] = c * idf; break;
-        case WeightingType::kTf: v[w] = c; break;
-        case WeightingType::kIdf: v[w] = idf; break;
-        case WeightingType::kBinary: v[w] = 1.0; break;
-      }
+    for (const auto& [w, c] : counts) v[w] = counted ? static_cast<double>(c) / (descriptors.size() * bits.num_tables()) : 1.0;
+    return v;
+  }
+  // Terms x the IDF of the frames added so far, normalised.
+  std::map<WordId, double> Weigh(std::map<WordId, double> v) const {
+    const bool idf = options.weighting == WeightingType::kTfIdf || options.weighting == WeightingType::kIdf;
+    const double n = static_cast<double>(terms.size());
+    for (auto& [w, x] : v) {
+      int holding = 0;
+      for (const auto& frame : terms) holding += static_cast<int>(frame.count(w));
+      if (idf) x *= std::log((1.0 + n) / (1.0 + holding)) + 1.0;
     }
     const bool l2 = options.scoring == ScoringType::kL2 || options.scoring == ScoringType::kDotProduct;
     double norm = 0;
@@ -315,12 +326,9 @@ struct Oracle {
     return v;
   }
   void Add(const std::vector<Descriptor256>& descriptors) {
-    std::map<WordId, double> v = Weigh(descriptors);
-    for (auto& [w, x] : v) {
-      x = static_cast<float>(x);
-      ++holding[w];
-    }
-    frames.push_back(v);
+    std::map<WordId, double> v = Terms(descriptors);
+    for (auto& [w, x] : v) x = static_cast<float>(x);
+    terms.push_back(v);
   }
   static double Score(ScoringType s, const std::map<WordId, double>& a, const std::map<WordId, double>& b) {
     std::set<WordId> all;
@@ -338,12 +346,12 @@ struct Oracle {
   }
   // Frames <= max_frame sharing a word with the query, best first, ties lower id first.
   std::vector<QueryResult> Query(const std::vector<Descriptor256>& descriptors, int max_results, std::int64_t max_frame) const {
-    const std::map<WordId, double> q = Weigh(descriptors);
+    const std::map<WordId, double> q = Weigh(Terms(descriptors));
     std::vector<QueryResult> out;
-    for (std::size_t f = 0; f < frames.size() && static_cast<std::int64_t>(f) <= max_frame; ++f) {
+    for (std::size_t f = 0; f < terms.size() && static_cast<std::int64_t>(f) <= max_frame; ++f) {
       bool shares = false;
-      for (const auto& [w, x] : q) shares = shares || frames[f].count(w);
-      if (shares) out.push_back({static_cast<FrameId>(f), Score(options.scoring, q, frames[f])});
+      for (const auto& [w, x] : q) shares = shares || terms[f].count(w);
+      if (shares) out.push_back({static_cast<FrameId>(f), Score(options.scoring, q, Weigh(terms[f]))});
     }
     std::stable_sort(out.begin(), out.end(), [](const QueryResult& a, const QueryResult& b) { return a.score > b.score; });
     if (out.size() > static_cast<std::size_t>(max_results)) out.resize(max_results);
@@ -369,7 +377,7 @@ TEST_P(HashBowOracleTest, QueryMatchesBruteForceScoringOfEveryFrame) {
   o.weighting = c.weighting;
   o.seed = 11;
   auto index = MakeHashBowIndex(o);
-  Oracle oracle{o, RandomHashBowBits(c.bits, c.tables, 11), {}, {}};
+  Oracle oracle{o, RandomHashBowBits(c.bits, c.tables, 11), {}};
   // Clustered descriptors so that frames share words even at 20 bits.
   const auto images = test::ClusteredImages(40, 60, 150, 3);
   for (int k = 0; k < 40; ++k) {
@@ -426,7 +434,7 @@ INSTANTIATE_TEST_SUITE_P(
                       // 20 bits: the hash-map inverted index instead of the flat one.
                       OracleCase{20, 1, ScoringType::kL1, WeightingType::kTfIdf}, OracleCase{24, 2, ScoringType::kL2, WeightingType::kTfIdf}));
 
-TEST(HashBowIndexTest, ScoreOfDescribedFramesAgreesWithScoreAdded) {
+TEST(HashBowIndexTest, ScoreAddedEqualsScoreOfTheFrameDescribedNow) {
   HashBowOptions o;
   o.bits = 8;
   auto index = MakeHashBowIndex(o);
@@ -436,11 +444,14 @@ TEST(HashBowIndexTest, ScoreOfDescribedFramesAgreesWithScoreAdded) {
     frames.push_back(index->Describe(image));
     index->Add(frames.back());
   }
+  // Added frames are weighted with the current IDF, i.e. as if described now.
+  const IndexedFrame query = index->Describe(images[4]);
   for (FrameId f = 0; f < 5; ++f) {
-    EXPECT_NEAR(index->Score(frames[4], frames[f]), index->ScoreAdded(frames[4], f), 1e-6);
+    EXPECT_NEAR(index->Score(query, index->Describe(images[f])), index->ScoreAdded(query, f), 1e-6);
     EXPECT_EQ(index->Groups(f), frames[f].groups);
   }
   EXPECT_NEAR(index->Score(frames[2], frames[2]), 1.0, 1e-12);
+  EXPECT_NEAR(index->ScoreAdded(query, 4), 1.0, 1e-6);
   EXPECT_THROW(index->ScoreAdded(frames[0], 5), InvalidArgumentError);
   EXPECT_GT(index->MemoryBytes(), 5 * 100 * sizeof(float));
   EXPECT_EQ(index->method(), IndexMethod::kHashBow);

@@ -61,10 +61,13 @@ struct HashBowOptions {
   int num_tables = 1;
   // Similarity of two weighted code histograms (any ScoringType; same semantics as the tree's).
   ScoringType scoring = ScoringType::kL1;
-  // DBoW2's weightings: tf-idf (count x idf), tf (count), idf (idf once per word), binary (1).
+  // DBoW2's weightings: tf-idf (term frequency x idf), tf, idf (idf once per word), binary (1).
   // The IDF of a word is log((1 + N) / (1 + n)) + 1 with N frames added and n of them holding
-  // the word: positive for every word, 1 for all words of the first frame. A frame's weights are
-  // fixed when it is described (the IDF of the frames before it); a query uses the current IDF.
+  // the word: positive for every word, 1 for all words of the first frame. Queries and added
+  // frames alike are weighted with the IDF of the frames added so far (an added frame's weights
+  // change as frames are added; Add keeps each frame's norm current at the cost of a pass over
+  // its words' postings). Weighting each frame once, with the IDF of the frames before it, lost
+  // 0.02-0.05 mAP on UKBench-56; tf-idf then beats tf by 0.01-0.02 (see the report / bench/).
   WeightingType weighting = WeightingType::kTfIdf;
   // Direct index: features are grouped by the first `group_bits` selected bits of table 0
   // (code bits 0..group_bits-1), 0..bits; 0 = one group (verification compares all features).

@@ -48,7 +48,7 @@ double Entropy(const std::vector<std::uint32_t>& counts, double n) {
 
 // Per-posting term of each scoring, summed over the words two vectors share (as Database).
 template <ScoringType S>
-inline double Term(double q, double d, double log_eps) {
+inline double TermOf(double q, double d, double log_eps) {
   if constexpr (S == ScoringType::kL1) return std::min(q, d);
   if constexpr (S == ScoringType::kL2 || S == ScoringType::kDotProduct) return q * d;
   if constexpr (S == ScoringType::kChiSquare) return q * d / (q + d);
@@ -57,12 +57,20 @@ inline double Term(double q, double d, double log_eps) {
   return 0.0;
 }
 
+// Weights use the IDF of the frames added so far, for the added frames as for the query: each
+// posting stores the frame's term frequency, the IDF of its word is applied when a query reads
+// it, and each frame's norm under the current IDF is kept up to date from three running sums
+// (updating them costs Add one pass over the postings of the frame's words, as a query makes).
+// Weighting each frame once with the IDF of the frames before it instead (frozen) leaves the
+// early frames nearly unweighted: on UKBench-56 (12 bits, L1) it lost 0.05 mAP.
 class HashBowIndex final : public PlaceIndex {
  public:
   HashBowIndex(const HashBowOptions& options, HashBowBits bits) : options_(options), bits_(std::move(bits)) {
     num_words_ = static_cast<std::uint64_t>(bits_.num_tables()) << bits_.bits_per_table;
     if (num_words_ <= kMaxDenseWords) dense_slot_.assign(num_words_, kNoSlot);
     frame_offsets_.push_back(0);
+    use_idf_ = options_.weighting == WeightingType::kTfIdf || options_.weighting == WeightingType::kIdf;
+    l2_ = RequiredNorm(options_.scoring) == NormType::kL2;
   }
 
   IndexMethod method() const override { return IndexMethod::kHashBow; }
@@ -72,8 +80,7 @@ class HashBowIndex final : public PlaceIndex {
            " selection=" + ToString(options_.bit_selection) +
            (options_.bit_selection == HashBowBitSelection::kRandom ? " seed=" + std::to_string(options_.seed) : "") +
            " positions=" + Hex64(bits_.checksum()) + " scoring=" + ToString(options_.scoring) +
-           " weighting=" + ToString(options_.weighting) + " idf=smooth-at-describe group_bits=" +
-           std::to_string(options_.group_bits);
+           " weighting=" + ToString(options_.weighting) + " idf=smooth-current group_bits=" + std::to_string(options_.group_bits);
   }
 
   IndexedFrame Describe(const std::vector<Descriptor256>& descriptors) const override {
@@ -92,19 +99,12 @@ class HashBowIndex final : public PlaceIndex {
       }
     }
     std::sort(words.begin(), words.end());
-    const double num_frames = static_cast<double>(size());
+    const double a = IdfOffset();
     for (std::size_t i = 0; i < words.size();) {
       std::size_t j = i;
       while (j < words.size() && words[j] == words[i]) ++j;
-      const double count = static_cast<double>(j - i);
-      double weight = 0.0;
-      switch (options_.weighting) {
-        case WeightingType::kTfIdf: weight = count * Idf(words[i], num_frames); break;
-        case WeightingType::kTf: weight = count; break;
-        case WeightingType::kIdf: weight = Idf(words[i], num_frames); break;
-        case WeightingType::kBinary: weight = 1.0; break;
-      }
-      out.bow.entries.push_back({words[i], weight});
+      const double g = Term(static_cast<double>(j - i), static_cast<double>(words.size()));
+      out.bow.entries.push_back({words[i], use_idf_ ? g * Idf(words[i], a) : g});
       i = j;
     }
     Normalize(RequiredNorm(options_.scoring), &out.bow);
@@ -125,21 +125,23 @@ class HashBowIndex final : public PlaceIndex {
     std::vector<QueryResult> results;
     if (max_frame < 0 || max_results <= 0 || size() == 0) return results;
     const auto last = static_cast<FrameId>(std::min<std::int64_t>(max_frame, static_cast<std::int64_t>(size()) - 1));
+    const double a = IdfOffset();
+    for (FrameId f = 0; f <= last; ++f) inv_norm_[f] = InverseNorm(f, a);
     const BowVector& bow = query.bow;
     const double log_eps = std::log(std::numeric_limits<double>::epsilon());
     switch (options_.scoring) {
-      case ScoringType::kL1: Accumulate<ScoringType::kL1>(bow, last, log_eps); break;
-      case ScoringType::kL2: Accumulate<ScoringType::kL2>(bow, last, log_eps); break;
-      case ScoringType::kChiSquare: Accumulate<ScoringType::kChiSquare>(bow, last, log_eps); break;
-      case ScoringType::kKL: Accumulate<ScoringType::kKL>(bow, last, log_eps); break;
-      case ScoringType::kBhattacharyya: Accumulate<ScoringType::kBhattacharyya>(bow, last, log_eps); break;
-      case ScoringType::kDotProduct: Accumulate<ScoringType::kDotProduct>(bow, last, log_eps); break;
+      case ScoringType::kL1: Accumulate<ScoringType::kL1>(bow, last, a, log_eps); break;
+      case ScoringType::kL2: Accumulate<ScoringType::kL2>(bow, last, a, log_eps); break;
+      case ScoringType::kChiSquare: Accumulate<ScoringType::kChiSquare>(bow, last, a, log_eps); break;
+      case ScoringType::kKL: Accumulate<ScoringType::kKL>(bow, last, a, log_eps); break;
+      case ScoringType::kBhattacharyya: Accumulate<ScoringType::kBhattacharyya>(bow, last, a, log_eps); break;
+      case ScoringType::kDotProduct: Accumulate<ScoringType::kDotProduct>(bow, last, a, log_eps); break;
     }
     double kl_constant = 0.0;  // KL: the sum over all query words, corrected per shared word
     if (options_.scoring == ScoringType::kKL)
       for (const BowEntry& e : bow.entries)
         if (e.weight > 0) kl_constant += e.weight * (std::log(e.weight) - log_eps);
-    auto better = [](const QueryResult& a, const QueryResult& b) { return a.score > b.score || (a.score == b.score && a.frame < b.frame); };
+    auto better = [](const QueryResult& x, const QueryResult& y) { return x.score > y.score || (x.score == y.score && x.frame < y.frame); };
     const auto k = static_cast<std::size_t>(max_results);
     for (FrameId f = 0; f <= last; ++f) {
       const double acc = accumulated_[f];
@@ -161,9 +163,7 @@ class HashBowIndex final : public PlaceIndex {
     return results;
   }
 
-  double Score(const IndexedFrame& a, const IndexedFrame& b) const override {
-    return loopdetect::Score(options_.scoring, a.bow, b.bow);
-  }
+  double Score(const IndexedFrame& x, const IndexedFrame& y) const override { return loopdetect::Score(options_.scoring, x.bow, y.bow); }
 
   double ScoreAdded(const IndexedFrame& query, FrameId frame) const override {
     if (frame >= size())
@@ -172,26 +172,26 @@ class HashBowIndex final : public PlaceIndex {
   }
 
   FrameId Add(const IndexedFrame& frame) override {
-    if (size() >= std::numeric_limits<FrameId>::max()) throw InvalidArgumentError("hashbow index is full");
-    const auto id = static_cast<FrameId>(size());
-    for (std::size_t i = 0; i < frame.bow.entries.size(); ++i) {
-      const BowEntry& e = frame.bow.entries[i];
-      if (e.word >= num_words_)
-        throw InvalidArgumentError("hashbow: word " + std::to_string(e.word) + " outside the index's " +
+    const auto& entries = frame.bow.entries;
+    for (std::size_t i = 0; i < entries.size(); ++i) {
+      if (entries[i].word >= num_words_)
+        throw InvalidArgumentError("hashbow: word " + std::to_string(entries[i].word) + " outside the index's " +
                                    std::to_string(num_words_) + " words (frame described by another index?)");
-      if (i > 0 && e.word <= frame.bow.entries[i - 1].word) throw InvalidArgumentError("hashbow: bag of words not sorted");
-      if (!(e.weight >= 0.0) || !std::isfinite(e.weight)) throw InvalidArgumentError("hashbow: invalid word weight");
+      if (i > 0 && entries[i].word <= entries[i - 1].word) throw InvalidArgumentError("hashbow: bag of words not sorted");
+      if (!(entries[i].weight > 0.0) || !std::isfinite(entries[i].weight)) throw InvalidArgumentError("hashbow: invalid word weight");
     }
-    for (const BowEntry& e : frame.bow.entries) {
-      const auto w = static_cast<float>(e.weight);
-      postings_[SlotOrCreate(e.word)].push_back({id, w});
-      frame_words_.push_back(e.word);
-      frame_weights_.push_back(w);
+    // Back from the described weights (TF x IDF of now, normalised) to the term frequencies.
+    std::vector<WordId> words;
+    std::vector<float> terms;
+    const double a = IdfOffset();
+    double sum = 0.0;
+    for (const BowEntry& e : entries) sum += use_idf_ ? e.weight / Idf(e.word, a) : e.weight;
+    const bool counted = options_.weighting == WeightingType::kTfIdf || options_.weighting == WeightingType::kTf;
+    for (const BowEntry& e : entries) {
+      words.push_back(e.word);
+      terms.push_back(counted ? static_cast<float>((use_idf_ ? e.weight / Idf(e.word, a) : e.weight) / sum) : 1.0f);
     }
-    frame_offsets_.push_back(frame_words_.size());
-    groups_.push_back(frame.groups);
-    accumulated_.push_back(0.0);
-    return id;
+    return AddTerms(words, terms, frame.groups);
   }
 
   FeatureVector Groups(FrameId frame) const override { return groups_.at(frame); }
@@ -202,8 +202,9 @@ class HashBowIndex final : public PlaceIndex {
     std::size_t bytes = sizeof(*this) + dense_slot_.capacity() * sizeof(std::uint32_t) +
                         sparse_slot_.size() * (sizeof(std::pair<WordId, std::uint32_t>) + 2 * sizeof(void*)) +
                         postings_.capacity() * sizeof(std::vector<Posting>) + frame_words_.capacity() * sizeof(WordId) +
-                        frame_weights_.capacity() * sizeof(float) + frame_offsets_.capacity() * sizeof(std::size_t) +
-                        accumulated_.capacity() * sizeof(double) + groups_.capacity() * sizeof(FeatureVector);
+                        frame_offsets_.capacity() * sizeof(std::size_t) + groups_.capacity() * sizeof(FeatureVector) +
+                        (sum0_.capacity() + sum1_.capacity() + sum2_.capacity() + accumulated_.capacity() + inv_norm_.capacity()) *
+                            sizeof(double);
     for (const auto& p : postings_) bytes += p.capacity() * sizeof(Posting);
     for (const FeatureVector& fv : groups_)
       bytes += (fv.nodes.capacity() + fv.offsets.capacity() + fv.feature_indices.capacity()) * sizeof(std::uint32_t);
@@ -215,9 +216,10 @@ class HashBowIndex final : public PlaceIndex {
     out->Put<std::uint64_t>(size());
     for (FrameId f = 0; f < size(); ++f) {
       const std::vector<WordId> words(frame_words_.begin() + frame_offsets_[f], frame_words_.begin() + frame_offsets_[f + 1]);
-      const std::vector<float> weights(frame_weights_.begin() + frame_offsets_[f], frame_weights_.begin() + frame_offsets_[f + 1]);
+      std::vector<float> terms;
+      for (WordId w : words) terms.push_back(StoredTerm(w, f));
       out->PutVector(words);
-      out->PutVector(weights);
+      out->PutVector(terms);
       out->PutVector(groups_[f].nodes);
       out->PutVector(groups_[f].offsets);
       out->PutVector(groups_[f].feature_indices);
@@ -226,27 +228,24 @@ class HashBowIndex final : public PlaceIndex {
 
   void Deserialize(internal::BinaryReader* in) override {
     const std::string description = in->GetString();
-    if (description != Description())
-      in->Fail("index saved as '" + description + "' cannot be loaded into '" + Description() + "'");
+    if (description != Description()) in->Fail("index saved as '" + description + "' cannot be loaded into '" + Description() + "'");
     const auto frames = in->Get<std::uint64_t>();
     if (frames > in->remaining()) in->Fail("frame count exceeds the file size");
+    // Replayed Add by Add into a fresh index, so that the running sums are bit-identical.
     HashBowIndex loaded(options_, bits_);
     const std::uint64_t num_groups = std::uint64_t{1} << options_.group_bits;
     for (std::uint64_t f = 0; f < frames; ++f) {
       const auto words = in->GetVector<WordId>();
-      const auto weights = in->GetVector<float>();
-      IndexedFrame frame;
-      FeatureVector& fv = frame.groups;
+      const auto terms = in->GetVector<float>();
+      FeatureVector fv;
       fv.nodes = in->GetVector<NodeId>();
       fv.offsets = in->GetVector<std::uint32_t>();
       fv.feature_indices = in->GetVector<std::uint32_t>();
       const std::string where = "frame " + std::to_string(f) + ": ";
-      if (words.size() != weights.size()) in->Fail(where + "words and weights differ in number");
-      for (std::size_t i = 0; i < words.size(); ++i) {
-        if (words[i] >= num_words_ || (i > 0 && words[i] <= words[i - 1]) || !(weights[i] >= 0.0f) || !std::isfinite(weights[i]))
+      if (words.size() != terms.size()) in->Fail(where + "words and term frequencies differ in number");
+      for (std::size_t i = 0; i < words.size(); ++i)
+        if (words[i] >= num_words_ || (i > 0 && words[i] <= words[i - 1]) || !(terms[i] > 0.0f) || !std::isfinite(terms[i]))
           in->Fail(where + "invalid bag of words");
-        frame.bow.entries.push_back({words[i], weights[i]});
-      }
       const bool empty_ok = fv.nodes.empty() && fv.offsets.empty() && fv.feature_indices.empty();
       if (!empty_ok) {
         bool ok = fv.offsets.size() == fv.nodes.size() + 1 && fv.offsets.front() == 0 && fv.offsets.back() == fv.feature_indices.size();
@@ -254,7 +253,7 @@ class HashBowIndex final : public PlaceIndex {
           ok = fv.nodes[i] < num_groups && fv.offsets[i] <= fv.offsets[i + 1] && (i == 0 || fv.nodes[i - 1] < fv.nodes[i]);
         if (!ok) in->Fail(where + "invalid direct index");
       }
-      loaded.Add(frame);
+      loaded.AddTerms(words, terms, fv);
     }
     *this = std::move(loaded);
   }
@@ -262,15 +261,69 @@ class HashBowIndex final : public PlaceIndex {
  private:
   struct Posting {
     FrameId frame;
-    float weight;
+    float term;  // the frame's term frequency of the word (tf, tf-idf) or 1 (idf, binary)
   };
 
   HashBowIndex& operator=(HashBowIndex&&) = default;
 
-  double Idf(WordId word, double num_frames) const {
+  // Term of a word seen `count` times among `total` words: the term frequency for tf and tf-idf
+  // (DBoW2 counts occurrences; normalised here so that stored terms do not depend on the frame's
+  // feature count), 1 for idf and binary (DBoW2 adds those once per word).
+  double Term(double count, double total) const {
+    const bool counted = options_.weighting == WeightingType::kTfIdf || options_.weighting == WeightingType::kTf;
+    return counted ? count / total : 1.0;
+  }
+  // idf(w) = log((1 + N) / (1 + n_w)) + 1 = IdfOffset() - log(1 + n_w).
+  double IdfOffset() const { return std::log(1.0 + static_cast<double>(size())) + 1.0; }
+  double Idf(WordId word, double offset) const {
     const std::uint32_t slot = Slot(word);
-    const double holding = slot == kNoSlot ? 0.0 : static_cast<double>(postings_[slot].size());
-    return std::log((1.0 + num_frames) / (1.0 + holding)) + 1.0;
+    return offset - std::log(1.0 + (slot == kNoSlot ? 0.0 : static_cast<double>(postings_[slot].size())));
+  }
+  // 1 / the frame's norm under the current IDF: with c_w = log(1 + n_w) and idf = A - c_w,
+  // L1: sum t (A - c) = A S0 - S1; L2: sum t^2 (A - c)^2 = A^2 S0 - 2 A S1 + S2.
+  double InverseNorm(FrameId f, double a) const {
+    double norm = 0.0;
+    if (!use_idf_) {
+      norm = l2_ ? std::sqrt(sum0_[f]) : sum0_[f];
+    } else if (l2_) {
+      norm = std::sqrt(std::max(0.0, a * a * sum0_[f] - 2.0 * a * sum1_[f] + sum2_[f]));
+    } else {
+      norm = a * sum0_[f] - sum1_[f];
+    }
+    return norm > 0.0 ? 1.0 / norm : 0.0;
+  }
+
+  FrameId AddTerms(const std::vector<WordId>& words, const std::vector<float>& terms, const FeatureVector& groups) {
+    if (size() >= std::numeric_limits<FrameId>::max()) throw InvalidArgumentError("hashbow index is full");
+    const auto id = static_cast<FrameId>(size());
+    sum0_.push_back(0.0);
+    sum1_.push_back(0.0);
+    sum2_.push_back(0.0);
+    for (std::size_t i = 0; i < words.size(); ++i) {
+      std::vector<Posting>& list = postings_[SlotOrCreate(words[i])];
+      const double c_old = std::log(1.0 + static_cast<double>(list.size()));
+      const double c_new = std::log(2.0 + static_cast<double>(list.size()));
+      if (use_idf_) {
+        // n_w grows by one: every frame holding w sees its c_w move from c_old to c_new.
+        const double d1 = c_new - c_old, d2 = c_new * c_new - c_old * c_old;
+        for (const Posting& p : list) {
+          const double t = l2_ ? static_cast<double>(p.term) * p.term : p.term;
+          sum1_[p.frame] += t * d1;
+          sum2_[p.frame] += t * d2;
+        }
+      }
+      list.push_back({id, terms[i]});
+      const double t = l2_ ? static_cast<double>(terms[i]) * terms[i] : terms[i];
+      sum0_[id] += t;
+      sum1_[id] += t * c_new;
+      sum2_[id] += t * c_new * c_new;
+      frame_words_.push_back(words[i]);
+    }
+    frame_offsets_.push_back(frame_words_.size());
+    groups_.push_back(groups);
+    accumulated_.push_back(0.0);
+    inv_norm_.push_back(0.0);
+    return id;
   }
 
   std::uint32_t Slot(WordId word) const {
@@ -293,10 +346,22 @@ class HashBowIndex final : public PlaceIndex {
     return slot;
   }
 
+  // The stored term of `word` in `frame` (binary search of the word's frame-ordered postings).
+  float StoredTerm(WordId word, FrameId frame) const {
+    const auto& list = postings_[Slot(word)];
+    const auto it = std::lower_bound(list.begin(), list.end(), frame, [](const Posting& p, FrameId f) { return p.frame < f; });
+    return it->term;
+  }
+
+  // An added frame's weights under the current IDF, normalised (what Query scores against).
   BowVector StoredBow(FrameId frame) const {
+    const double a = IdfOffset();
+    const double inv = InverseNorm(frame, a);
     BowVector bow;
-    for (std::size_t i = frame_offsets_[frame]; i < frame_offsets_[frame + 1]; ++i)
-      bow.entries.push_back({frame_words_[i], static_cast<double>(frame_weights_[i])});
+    for (std::size_t i = frame_offsets_[frame]; i < frame_offsets_[frame + 1]; ++i) {
+      const WordId w = frame_words_[i];
+      bow.entries.push_back({w, StoredTerm(w, frame) * (use_idf_ ? Idf(w, a) : 1.0) * inv});
+    }
     return bow;
   }
 
@@ -312,35 +377,43 @@ class HashBowIndex final : public PlaceIndex {
     return 0.0;
   }
 
-  // One pass over the touched postings into a dense per-frame array (as Database::Accumulate).
+  // One pass over the touched postings into a dense per-frame array (as Database::Accumulate);
+  // a posting's weight is its term x the word's current IDF x its frame's inverse norm.
   template <ScoringType S>
-  void Accumulate(const BowVector& bow, FrameId last, double log_eps) const {
+  void Accumulate(const BowVector& bow, FrameId last, double a, double log_eps) const {
     double* acc = accumulated_.data();
+    const double* inv_norm = inv_norm_.data();
     for (const BowEntry& e : bow.entries) {
       const double q = e.weight;
       if (!(q > 0.0)) continue;
       const std::uint32_t slot = Slot(e.word);
       if (slot == kNoSlot) continue;
-      for (const Posting& p : postings_[slot]) {
+      const std::vector<Posting>& list = postings_[slot];
+      const double idf = use_idf_ ? a - std::log(1.0 + static_cast<double>(list.size())) : 1.0;
+      for (const Posting& p : list) {
         if (p.frame > last) break;  // postings are in frame order
-        acc[p.frame] += Term<S>(q, p.weight, log_eps);
+        acc[p.frame] += TermOf<S>(q, p.term * idf * inv_norm[p.frame], log_eps);
       }
     }
   }
 
   HashBowOptions options_;
   HashBowBits bits_;
+  bool use_idf_ = true;
+  bool l2_ = false;  // the scoring needs L2-normalised vectors (else L1)
   std::uint64_t num_words_ = 0;
   std::vector<std::uint32_t> dense_slot_;                 // word -> postings slot (small codes)
   std::unordered_map<WordId, std::uint32_t> sparse_slot_;  // same, for large codes
   std::vector<std::vector<Posting>> postings_;             // per slot, frames ascending
-  // Per frame (CSR): its words and stored weights, to score it alone and to serialise it.
+  // Per frame (CSR): its words, to rebuild its vector.
   std::vector<WordId> frame_words_;
-  std::vector<float> frame_weights_;
   std::vector<std::size_t> frame_offsets_;
   std::vector<FeatureVector> groups_;
-  // Query scratch: accumulated score per frame, all zero between queries.
+  // Per frame, with p = 1 (L1) or 2 (L2) and c_w = log(1 + n_w): sum t^p, sum t^p c, sum t^p c^2.
+  std::vector<double> sum0_, sum1_, sum2_;
+  // Query scratch: accumulated score per frame, all zero between queries; inverse norms.
   mutable std::vector<double> accumulated_;
+  mutable std::vector<double> inv_norm_;
 };
 
 }  // namespace
