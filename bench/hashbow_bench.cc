@@ -2,6 +2,8 @@
 //   retrieval  UKBench-56 top-1 / mAP / N-S for bits, tables, scoring, weighting, selection
 //   grouping   direct-index match counts vs exhaustive matching on same-object UKBench pairs
 //   timing     describe+add and query time per frame at ~1k and ~5k frames, HashBoW vs Database
+#include <time.h>
+
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -23,6 +25,12 @@ using namespace loopdetect;
 namespace {
 
 double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+// Thread CPU time, seconds: the machine is shared, wall time would measure the other jobs too.
+double CpuNow() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
 
 std::vector<Features> ExtractAll(const std::vector<std::string>& files, int num_features) {
   FeatureExtractorOptions fo;
@@ -278,22 +286,26 @@ int main(int argc, char** argv) {
       Database db(voc, 2);
       std::vector<double> add(total), query(total);
       for (int k = 0; k < total; ++k) {
-        double t0 = Now();
+        double t0 = CpuNow();
         BowVector bow;
         FeatureVector fv;
         voc->Transform(frames[k], 2, &bow, &fv);
-        double t1 = Now();
+        double t1 = CpuNow();
         db.Query(bow, 50, k - 1);
-        double t2 = Now();
+        double t2 = CpuNow();
         db.Add(bow, fv);
-        double t3 = Now();
+        double t3 = CpuNow();
         add[k] = (t1 - t0) + (t3 - t2);
         query[k] = t2 - t1;
       }
-      std::size_t mem = 0;  // not reported by Database
+      // Database reports no size: its postings (8 bytes) + frame word lists (4 bytes) + direct index.
+      std::size_t mem = db.num_postings() * 12;
+      for (FrameId f = 0; f < db.size(); ++f)
+        mem += 4 * (db.direct_index(f).nodes.size() + db.direct_index(f).offsets.size() + db.direct_index(f).feature_indices.size());
       report("vocabulary tree (" + std::to_string(voc->num_words()) + " words)", add, query, mem);
     }
     for (int bits : {8, 12, 16, 20}) {
+      if (bits == 20 && what != "all") continue;
       for (int tables : {1, 2, 4}) {
         if (tables > 1 && bits != 12 && bits != 16) continue;
         HashBowOptions o;
@@ -302,13 +314,13 @@ int main(int argc, char** argv) {
         auto index = MakeHashBowIndex(o);
         std::vector<double> add(total), query(total);
         for (int k = 0; k < total; ++k) {
-          double t0 = Now();
+          double t0 = CpuNow();
           const IndexedFrame f = index->Describe(frames[k]);
-          double t1 = Now();
+          double t1 = CpuNow();
           index->Query(f, 50, k - 1);
-          double t2 = Now();
+          double t2 = CpuNow();
           index->Add(f);
-          double t3 = Now();
+          double t3 = CpuNow();
           add[k] = (t1 - t0) + (t3 - t2);
           query[k] = t2 - t1;
         }

@@ -45,10 +45,15 @@ struct HashBowBits {
 
 struct HashBowOptions {
   // Code length per hash table, bits (4..24): 2^bits possible words per table. Fewer bits merge
-  // more unrelated descriptors into a word; more bits split one physical point whose descriptors
-  // differ in a selected bit (a bit flips between views with probability ~0.1-0.2 on ORB). 12
-  // had the best retrieval on UKBench-56 among 8..20 (see the measurements in hashbow_index.cc).
-  int bits = 12;
+  // more unrelated descriptors into a word and lengthen the postings a query walks; more bits
+  // split one physical point whose descriptors differ in a selected bit (ORB bits flip between
+  // views). On UKBench-56 (1 random table, L1 tf-idf, mean of 5 seeds) mAP was 0.79 / 0.77 / 0.82
+  // / 0.83 / 0.82 / 0.81 / 0.80 at 8 / 10 / 12 / 14 / 16 / 20 / 24 bits: flat from 12 to 16, and
+  // 16 walks far shorter postings (query at 5k frames: see bench/README.md), hence 16.
+  int bits = 16;
+  // Random bits need no training. Bits trained (TrainHashBowBits) on the data/kitti_demo frames,
+  // another domain, gave UKBench-56 mAP 0.85 against 0.82 for random at 16 bits x 1 table and
+  // 0.93 against 0.91 at 16 x 4, but 0.77 against 0.81 at 20 x 1 and 0.74 against 0.80 at 24 x 1.
   HashBowBitSelection bit_selection = HashBowBitSelection::kRandom;
   // Seed of the random bit positions (kRandom); same seed -> same positions on every platform.
   std::uint64_t seed = 0;
@@ -57,9 +62,13 @@ struct HashBowOptions {
   std::string bits_file;
   // Independent hash tables (1..8), each with its own bit positions; a descriptor adds one word
   // per table, so a point whose descriptors differ in a selected bit of one table can still share
-  // the word of another. Costs num_tables times the postings, add and query time.
+  // the word of another. Buys recall: UKBench-56 mAP at 16 bits 0.82 / 0.88 / 0.91 / 0.93 with
+  // 1 / 2 / 4 / 8 tables (the vocabulary tree of data/kitti_demo: 0.88), for num_tables times
+  // the postings, memory, add and query time. 1 keeps the cost of the vocabulary tree.
   int num_tables = 1;
   // Similarity of two weighted code histograms (any ScoringType; same semantics as the tree's).
+  // UKBench-56 mAP at 12 bits, tf-idf: L1 0.82, L2 and dot product 0.80, chi-square 0.80,
+  // Bhattacharyya 0.78.
   ScoringType scoring = ScoringType::kL1;
   // DBoW2's weightings: tf-idf (term frequency x idf), tf, idf (idf once per word), binary (1).
   // The IDF of a word is log((1 + N) / (1 + n)) + 1 with N frames added and n of them holding
@@ -71,7 +80,11 @@ struct HashBowOptions {
   WeightingType weighting = WeightingType::kTfIdf;
   // Direct index: features are grouped by the first `group_bits` selected bits of table 0
   // (code bits 0..group_bits-1), 0..bits; 0 = one group (verification compares all features).
-  // More bits = fewer comparisons but more true matches lost to a flipped bit.
+  // More bits = fewer comparisons but more true matches lost to a flipped bit. On 42 same-object
+  // UKBench pairs (985 ORB features each, ratio 0.6, 50 bits) the share of the exhaustive matches
+  // that direct-index matching also finds was 78 / 63 / 51 / 41 / 27 % at 2 / 4 / 6 / 8 / 12 bits,
+  // for 26 / 7.2 / 2.1 / 0.75 / 0.12 % of the exhaustive comparisons; the vocabulary tree's
+  // direct index two levels up (DLoopDetector) finds 36 %. 4 keeps more than the tree's at 7 %.
   int group_bits = 4;
 
   // Throws InvalidArgumentError listing every out-of-range field.
