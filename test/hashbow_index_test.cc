@@ -457,6 +457,24 @@ TEST(HashBowIndexTest, ScoreAddedEqualsScoreOfTheFrameDescribedNow) {
   EXPECT_EQ(index->method(), IndexMethod::kHashBow);
 }
 
+TEST(HashBowIndexTest, RejectsFramesOfAnotherIndexAndKeepsLargeCodesSparse) {
+  HashBowOptions small;
+  small.bits = 4;
+  small.group_bits = 0;
+  HashBowOptions large;
+  large.bits = 24;
+  large.num_tables = 2;
+  auto a = MakeHashBowIndex(small);
+  auto b = MakeHashBowIndex(large);
+  const auto images = test::ClusteredImages(3, 50, 20, 8);
+  EXPECT_THROW(a->Add(b->Describe(images[0])), InvalidArgumentError);  // words >= 16
+  // 2 x 2^24 possible words: the inverted index holds only the words seen, not 2^25 slots.
+  EXPECT_LT(b->MemoryBytes(), std::size_t{1} << 20);
+  for (const auto& image : images) b->Add(b->Describe(image));
+  EXPECT_LT(b->MemoryBytes(), std::size_t{1} << 20);
+  EXPECT_EQ(b->Query(b->Describe(images[1]), 1, 10).front().frame, 1u);
+}
+
 TEST(HashBowIndexTest, DescriptionListsEveryResultChangingParameter) {
   const HashBowOptions base;
   const std::string d = MakeHashBowIndex(base)->Description();
