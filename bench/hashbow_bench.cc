@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -229,6 +230,50 @@ int main(int argc, char** argv) {
         std::printf("bits=%d group_bits=%2d: matches exhaustive %.1f direct %.1f (same as exhaustive %.1f = %.0f%%) comparisons %.0f per pair\n",
                     bits, gb, total_ex / pairs, total_di / pairs, total_common / pairs, 100.0 * total_common / total_ex,
                     comparisons / pairs);
+      }
+    }
+    // Verification outcome (fundamental-matrix RANSAC, min 12 inliers) on the same-object pairs
+    // and on 42 different-object pairs (view v of object o against view v of object o + 1).
+    {
+      GeometricVerifier vfe(exhaustive), vfd(direct);
+      auto run = [&](const std::string& name, const std::function<FeatureVector(const Features&)>& groups_of, bool use_direct) {
+        int same_ok = 0, diff_ok = 0;
+        double same_inliers = 0, diff_inliers = 0;
+        for (int obj = 0; obj < 14; ++obj) {
+          for (int v = 0; v < 3; ++v) {
+            const Features& a = images[obj * 4 + v];
+            const Features& b = images[obj * 4 + v + 1];
+            const Features& c = images[((obj + 1) % 14) * 4 + v];
+            const FeatureVector fa = groups_of(a), fb = groups_of(b), fc = groups_of(c);
+            const auto rs = use_direct ? vfd.Verify(a, fa, b, fb) : vfe.Verify(a, {}, b, {});
+            const auto rd = use_direct ? vfd.Verify(a, fa, c, fc) : vfe.Verify(a, {}, c, {});
+            same_ok += rs.verified;
+            diff_ok += rd.verified;
+            same_inliers += rs.num_inliers;
+            diff_inliers += rd.num_inliers;
+          }
+        }
+        std::printf("%-34s same object: verified %2d/42, inliers %.1f | different: verified %2d/42, inliers %.1f\n", name.c_str(),
+                    same_ok, same_inliers / 42, diff_ok, diff_inliers / 42);
+      };
+      run("exhaustive", [](const Features&) { return FeatureVector{}; }, false);
+      for (int gb : {2, 4, 5, 6, 8, 10}) {
+        for (int seed = 0; seed < 3; ++seed) {
+          HashBowOptions o;
+          o.group_bits = gb;
+          o.seed = seed;
+          auto index = MakeHashBowIndex(o);
+          run("hashbow group_bits=" + std::to_string(gb) + " seed=" + std::to_string(seed),
+              [&](const Features& f) { return index->Describe(f.descriptors).groups; }, true);
+        }
+      }
+      for (int up : {2, 3}) {
+        run("tree levels_up=" + std::to_string(up), [&](const Features& f) {
+          BowVector bow;
+          FeatureVector fv;
+          voc->Transform(f.descriptors, up, &bow, &fv);
+          return fv;
+        }, true);
       }
     }
     // The vocabulary tree's direct index (DLoopDetector: 2 levels up) on the same pairs.

@@ -80,12 +80,15 @@ struct HashBowOptions {
   WeightingType weighting = WeightingType::kTfIdf;
   // Direct index: features are grouped by the first `group_bits` selected bits of table 0
   // (code bits 0..group_bits-1), 0..bits; 0 = one group (verification compares all features).
-  // More bits = fewer comparisons but more true matches lost to a flipped bit. On 42 same-object
-  // UKBench pairs (985 ORB features each, ratio 0.6, 50 bits) the share of the exhaustive matches
-  // that direct-index matching also finds was 78 / 63 / 51 / 41 / 27 % at 2 / 4 / 6 / 8 / 12 bits,
-  // for 26 / 7.2 / 2.1 / 0.75 / 0.12 % of the exhaustive comparisons; the vocabulary tree's
-  // direct index two levels up (DLoopDetector) finds 36 %. 4 keeps more than the tree's at 7 %.
-  int group_bits = 4;
+  // More bits = fewer comparisons but more true matches lost to a flipped bit, while the ratio
+  // test, run within the group, passes more. On 42 same-object UKBench pairs (985 ORB features
+  // each, default verification: ratio 0.6, 50 bits, 12 inliers; 3 seeds) direct-index matching
+  // at 2 / 4 / 6 / 8 / 10 bits kept 78 / 63 / 51 / 41 / 34 % of the exhaustive matches for
+  // 26 / 7.2 / 2.1 / 0.75 / 0.31 % of the comparisons, verified 30.7 / 31.3 / 33.3 / 33.3 / 33.0
+  // pairs (exhaustive: 28; the tree's direct index 2 or 3 levels up: 33) with 91 / 86 / 79 / 70 /
+  // 60 inliers (exhaustive 93, tree 63 / 79); 42 different-object pairs: none verified at any
+  // setting. 6: the most verified pairs, the inliers of the tree 3 levels up, 2 % of the work.
+  int group_bits = 6;
 
   // Throws InvalidArgumentError listing every out-of-range field.
   void Check() const;
