@@ -11,7 +11,9 @@
 #include <vector>
 
 #include "loopdetect/core/random.h"
+#include "loopdetect/core/binary_io.h"
 #include "loopdetect/database.h"
+#include "loopdetect/hashbow_index.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/vocabulary.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
@@ -162,6 +164,27 @@ void TextFormats(const std::string& source) {
 
 }  // namespace
 
+// fuzz_hashbow: byte 0 even + a bits file; byte 0 odd + an index body (options as in the target).
+void HashBow() {
+  const std::string path = g_out + "/scratch.ldhb";
+  SaveHashBowBits(RandomHashBowBits(8, 2, 1), path);
+  Write("fuzz_hashbow", "bits_8x2.ldhb", std::string(1, '\0') + Read(path));
+  fs::remove(path);
+  HashBowOptions o;
+  o.bits = 8;
+  o.num_tables = 2;
+  o.group_bits = 3;
+  auto index = MakeHashBowIndex(o);
+  internal::BinaryWriter empty;
+  index->Serialize(&empty);
+  Write("fuzz_hashbow", "empty_body", std::string(1, '\1') + empty.buffer());
+  for (int f = 0; f < 5; ++f) index->Add(index->Describe(fuzz::FuzzFeatures(f % 3, f / 3).descriptors));
+  index->Add(index->Describe({}));  // a frame without features
+  internal::BinaryWriter six;
+  index->Serialize(&six);
+  Write("fuzz_hashbow", "six_frames_body", std::string(1, '\1') + six.buffer());
+}
+
 int main(int argc, char** argv) {
   if (argc != 3) {
     std::cerr << "usage: fuzz_make_corpus OUT SOURCE_DIR\n";
@@ -172,6 +195,7 @@ int main(int argc, char** argv) {
   Vocabularies();
   Databases();
   Checkpoints();
+  HashBow();
   TextFormats(argv[2]);
   return 0;
 }
