@@ -4,7 +4,9 @@
 //   timing     describe+add and query time per frame at ~1k and ~5k frames, HashBoW vs Database
 #include <time.h>
 
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <functional>
@@ -181,6 +183,94 @@ int main(int argc, char** argv) {
           mean.ns_score += s.ns_score / seeds;
         }
         Print("bits=12 " + ToString(sc) + " " + ToString(w) + " (5 seeds)", mean);
+      }
+    }
+  }
+
+  if (what == "all" || what == "kitti") {
+    // Loop retrieval on the data/kitti_demo sequence, online as a detector runs: each frame
+    // queries the frames at least 10 before it, then is added. A frame is a revisit when such a
+    // frame lies within 4 m (ground-truth poses); a hit when the best (or one of the best 5)
+    // results lies within 8 m.
+    std::vector<std::array<double, 3>> positions;
+    {
+      std::ifstream in("data/kitti_demo/poses/00.txt");
+      double m[12];
+      while (in >> m[0]) {
+        for (int i = 1; i < 12; ++i) in >> m[i];
+        positions.push_back({m[3], m[7], m[11]});
+      }
+    }
+    const std::vector<Features> kf = ExtractAll(kitti_files, 1000);
+    double mean_kf = 0;
+    for (const auto& f : kf) mean_kf += f.size() / double(kf.size());
+    std::printf("kitti_demo: %zu frames, %.0f features per frame\n", kf.size(), mean_kf);
+    auto dist = [&](int a, int b) {
+      double d = 0;
+      for (int i = 0; i < 3; ++i) d += (positions[a][i] - positions[b][i]) * (positions[a][i] - positions[b][i]);
+      return std::sqrt(d);
+    };
+    const int gap = 10;
+    std::vector<bool> revisit(kf.size(), false);
+    int revisits = 0;
+    for (int k = 0; k < static_cast<int>(kf.size()); ++k) {
+      for (int j = 0; j + gap <= k; ++j) revisit[k] = revisit[k] || dist(k, j) <= 4.0;
+      revisits += revisit[k];
+    }
+    auto evaluate = [&](const std::string& name, const std::function<std::vector<QueryResult>(int)>& step) {
+      int hit1 = 0, hit5 = 0, false1 = 0;
+      double score_revisit = 0, score_other = 0;
+      for (int k = 0; k < static_cast<int>(kf.size()); ++k) {
+        const std::vector<QueryResult> r = step(k);
+        if (r.empty()) continue;
+        bool h1 = dist(k, r[0].frame) <= 8.0, h5 = false;
+        for (std::size_t i = 0; i < r.size() && i < 5; ++i) h5 = h5 || dist(k, r[i].frame) <= 8.0;
+        if (revisit[k]) {
+          hit1 += h1;
+          hit5 += h5;
+          score_revisit += r[0].score;
+        } else {
+          false1 += 0;
+          score_other += r[0].score;
+        }
+      }
+      std::printf("%-40s revisits %d: top-1 hit %d (%.0f%%), top-5 hit %d (%.0f%%)\n", name.c_str(), revisits, hit1,
+                  100.0 * hit1 / revisits, hit5, 100.0 * hit5 / revisits);
+    };
+    {
+      Database db(voc, 2);
+      evaluate("vocabulary tree (kitti_demo vocabulary)", [&](int k) {
+        const BowVector bow = voc->Transform(kf[k].descriptors);
+        auto r = db.Query(bow, 5, k - gap);
+        db.Add(kf[k].descriptors);
+        return r;
+      });
+    }
+    std::vector<Descriptor256> uk_training;
+    for (const auto& f : images) uk_training.insert(uk_training.end(), f.descriptors.begin(), f.descriptors.end());
+    for (int bits : {12, 16, 20, 24}) {
+      for (int tables : {1, 2, 4}) {
+        for (int trained = 0; trained < 4; ++trained) {  // 0..2: random seeds 0..2; 3: trained
+          HashBowOptions o;
+          o.bits = bits;
+          o.num_tables = tables;
+          o.seed = trained;
+          std::unique_ptr<PlaceIndex> index;
+          if (trained == 3) {
+            o.bit_selection = HashBowBitSelection::kTrained;
+            index = MakeHashBowIndex(o, TrainHashBowBits(uk_training, bits, tables));
+          } else {
+            index = MakeHashBowIndex(o);
+          }
+          evaluate("hashbow " + std::string(trained == 3 ? "trained(ukbench)" : "random seed " + std::to_string(trained)) + " bits=" + std::to_string(bits) +
+                       " tables=" + std::to_string(tables),
+                   [&](int k) {
+                     const IndexedFrame f = index->Describe(kf[k].descriptors);
+                     auto r = index->Query(f, 5, k - gap);
+                     index->Add(f);
+                     return r;
+                   });
+        }
       }
     }
   }

@@ -47,9 +47,11 @@ struct HashBowOptions {
   // Code length per hash table, bits (4..24): 2^bits possible words per table. Fewer bits merge
   // more unrelated descriptors into a word and lengthen the postings a query walks; more bits
   // split one physical point whose descriptors differ in a selected bit (ORB bits flip between
-  // views). On UKBench-56 (1 random table, L1 tf-idf, mean of 5 seeds) mAP was 0.79 / 0.77 / 0.82
-  // / 0.83 / 0.82 / 0.81 / 0.80 at 8 / 10 / 12 / 14 / 16 / 20 / 24 bits: flat from 12 to 16, and
-  // 16 walks far shorter postings (query at 5k frames: see bench/README.md), hence 16.
+  // views). UKBench-56 (1 random table, L1 tf-idf, mean of 5 seeds): mAP 0.79 / 0.77 / 0.82 /
+  // 0.83 / 0.82 / 0.81 / 0.80 at 8 / 10 / 12 / 14 / 16 / 20 / 24 bits. The data/kitti_demo
+  // sequence (61 revisits; top-1 within 8 m, 3 seeds): 69 / 81 / 84 / 87 % at 12 / 16 / 20 / 24
+  // bits (the tree, trained on that sequence: 95 %). 16: the best of UKBench, flat arrays
+  // (no hash map) and the cheapest add; sequences may prefer 20-24 (bench/README.md).
   int bits = 16;
   // Random bits need no training. Bits trained (TrainHashBowBits) on the data/kitti_demo frames,
   // another domain, gave UKBench-56 mAP 0.85 against 0.82 for random at 16 bits x 1 table and
@@ -63,8 +65,9 @@ struct HashBowOptions {
   // Independent hash tables (1..8), each with its own bit positions; a descriptor adds one word
   // per table, so a point whose descriptors differ in a selected bit of one table can still share
   // the word of another. Buys recall: UKBench-56 mAP at 16 bits 0.82 / 0.88 / 0.91 / 0.93 with
-  // 1 / 2 / 4 / 8 tables (the vocabulary tree of data/kitti_demo: 0.88), for num_tables times
-  // the postings, memory, add and query time. 1 keeps the cost of the vocabulary tree.
+  // 1 / 2 / 4 / 8 tables (the vocabulary tree of data/kitti_demo: 0.88); kitti_demo top-1 at
+  // 16 bits 81 / 86 / 91 % with 1 / 2 / 4 tables, at 20 bits 84 / 92 / 94 %. Costs num_tables
+  // times the postings, memory, add and query time. 1 keeps the cost of the vocabulary tree.
   int num_tables = 1;
   // Similarity of two weighted code histograms (any ScoringType; same semantics as the tree's).
   // UKBench-56 mAP at 12 bits, tf-idf: L1 0.82, L2 and dot product 0.80, chi-square 0.80,
