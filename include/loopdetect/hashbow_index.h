@@ -79,7 +79,7 @@ struct HashBowOptions {
   // frames alike are weighted with the IDF of the frames added so far (an added frame's weights
   // change as frames are added; Add keeps each frame's norm current at the cost of a pass over
   // its words' postings). Weighting each frame once, with the IDF of the frames before it, lost
-  // 0.02-0.05 mAP on UKBench-56; tf-idf then beats tf by 0.01-0.02 (see the report / bench/).
+  // 0.02-0.05 mAP on UKBench-56; tf-idf then beats tf by 0.01-0.02 (bench/README.md).
   WeightingType weighting = WeightingType::kTfIdf;
   // Direct index: features are grouped by the first `group_bits` selected bits of table 0
   // (code bits 0..group_bits-1), 0..bits; 0 = one group (verification compares all features).
