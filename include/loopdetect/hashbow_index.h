@@ -51,7 +51,7 @@ struct HashBowOptions {
   // 0.83 / 0.82 / 0.81 / 0.80 at 8 / 10 / 12 / 14 / 16 / 20 / 24 bits. The data/kitti_demo
   // sequence (61 revisits; top-1 within 8 m, 3 seeds): 69 / 81 / 84 / 87 % at 12 / 16 / 20 / 24
   // bits (the tree, trained on that sequence: 95 %). 16: the best of UKBench, flat arrays
-  // (no hash map) and the cheapest add; sequences may prefer 20-24 (bench/README.md).
+  // (no hash map) and the cheapest add; sequences may prefer 20-24 (tools/bench/hashbow_README.md).
   int bits = 16;
   // Random bits need no training. Bits trained (TrainHashBowBits) on the data/kitti_demo frames,
   // another domain, gave UKBench-56 mAP 0.85 against 0.82 for random at 16 bits x 1 table and
@@ -79,7 +79,7 @@ struct HashBowOptions {
   // frames alike are weighted with the IDF of the frames added so far (an added frame's weights
   // change as frames are added; Add keeps each frame's norm current at the cost of a pass over
   // its words' postings). Weighting each frame once, with the IDF of the frames before it, lost
-  // 0.02-0.05 mAP on UKBench-56; tf-idf then beats tf by 0.01-0.02 (bench/README.md).
+  // 0.02-0.05 mAP on UKBench-56; tf-idf then beats tf by 0.01-0.02 (tools/bench/hashbow_README.md).
   WeightingType weighting = WeightingType::kTfIdf;
   // Direct index: features are grouped by the first `group_bits` selected bits of table 0
   // (code bits 0..group_bits-1), 0..bits; 0 = one group (verification compares all features).

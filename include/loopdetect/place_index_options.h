@@ -4,6 +4,7 @@
 
 #include <memory>
 
+#include "loopdetect/hashbow_index.h"
 #include "loopdetect/hbst_index.h"
 #include "loopdetect/place_index.h"
 #include "loopdetect/vocabulary.h"
@@ -14,7 +15,8 @@ struct PlaceIndexOptions {
   // vocabulary_tree needs a trained vocabulary; hashbow (random bits) and hbst need nothing but
   // the frames (no training pass).
   IndexMethod method = IndexMethod::kVocabularyTree;
-  HbstOptions hbst;  // index.hbst.*
+  HashBowOptions hashbow;  // index.hashbow.*
+  HbstOptions hbst;        // index.hbst.*
 
   // Throws InvalidArgumentError listing every out-of-range field of every method's options.
   void Check() const;

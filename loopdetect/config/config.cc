@@ -231,6 +231,19 @@ std::vector<Binding> MakeBindings() {
   // index
   b.push_back(Bind("index.method", [](RunConfig& c, const std::string& v) { c.index.method = ParseIndexMethod(Trim(v)); },
                    [](const RunConfig& c) { return ToString(c.index.method); }));
+  b.push_back(BindField<int>("index.hashbow.bits", [](RunConfig& c) -> int& { return c.index.hashbow.bits; }));
+  b.push_back(Bind("index.hashbow.bit_selection",
+                   [](RunConfig& c, const std::string& v) { c.index.hashbow.bit_selection = ParseHashBowBitSelection(Trim(v)); },
+                   [](const RunConfig& c) { return ToString(c.index.hashbow.bit_selection); }));
+  b.push_back(BindField<std::uint64_t>("index.hashbow.seed", [](RunConfig& c) -> std::uint64_t& { return c.index.hashbow.seed; }));
+  b.push_back(BindField<std::string>("index.hashbow.bits_file", [](RunConfig& c) -> std::string& { return c.index.hashbow.bits_file; }));
+  b.push_back(BindField<int>("index.hashbow.num_tables", [](RunConfig& c) -> int& { return c.index.hashbow.num_tables; }));
+  b.push_back(Bind("index.hashbow.scoring", [](RunConfig& c, const std::string& v) { c.index.hashbow.scoring = ParseScoring(Trim(v)); },
+                   [](const RunConfig& c) { return ToString(c.index.hashbow.scoring); }));
+  b.push_back(Bind("index.hashbow.weighting",
+                   [](RunConfig& c, const std::string& v) { c.index.hashbow.weighting = ParseWeighting(Trim(v)); },
+                   [](const RunConfig& c) { return ToString(c.index.hashbow.weighting); }));
+  b.push_back(BindField<int>("index.hashbow.group_bits", [](RunConfig& c) -> int& { return c.index.hashbow.group_bits; }));
   b.push_back(BindField<int>("index.hbst.max_leaf_size", [](RunConfig& c) -> int& { return c.index.hbst.max_leaf_size; }));
   b.push_back(BindField<int>("index.hbst.max_distance", [](RunConfig& c) -> int& { return c.index.hbst.max_distance; }));
   b.push_back(BindField<int>("index.hbst.max_depth", [](RunConfig& c) -> int& { return c.index.hbst.max_depth; }));
@@ -333,7 +346,8 @@ std::vector<Binding> MakeBindings() {
 // Keys holding a file or folder path (relative ones are resolved against the config's folder).
 bool IsPathKey(const std::string& key) {
   static const std::vector<std::string> kPathKeys = {"dataset.root", "dataset.poses_file", "dataset.times_file",
-                                                     "dataset.odometry_file", "vocabulary.file", "ground_truth.pairs_file"};
+                                                     "dataset.odometry_file", "vocabulary.file", "ground_truth.pairs_file",
+                                                     "index.hashbow.bits_file"};
   return std::find(kPathKeys.begin(), kPathKeys.end(), key) != kPathKeys.end();
 }
 

@@ -197,6 +197,7 @@ class HashBowIndex final : public PlaceIndex {
   FeatureVector Groups(FrameId frame) const override { return groups_.at(frame); }
 
   std::size_t size() const override { return groups_.size(); }
+  std::size_t num_entries() const override { return frame_words_.size(); }  // one posting per word of a frame
 
   std::size_t MemoryBytes() const override {
     std::size_t bytes = sizeof(*this) + dense_slot_.capacity() * sizeof(std::uint32_t) +

@@ -46,6 +46,7 @@ void PlaceIndexOptions::Check() const {
       }
     }
   };
+  check("hashbow", [&] { hashbow.Check(); });
   check("hbst", [&] { hbst.Check(); });
   if (!errors.empty()) throw InvalidArgumentError("invalid index options:" + errors);
 }
@@ -58,7 +59,7 @@ std::unique_ptr<PlaceIndex> MakePlaceIndex(const PlaceIndexOptions& options, std
       if (!vocabulary) throw InvalidArgumentError("index method vocabulary_tree needs a vocabulary");
       return std::make_unique<VocabularyTreeIndex>(std::move(vocabulary), direct_index_levels_up);
     case IndexMethod::kHashBow:
-      break;
+      return MakeHashBowIndex(options.hashbow);
     case IndexMethod::kHbst:
       return MakeHbstIndex(options.hbst);
   }

@@ -1,4 +1,4 @@
-// Measurements behind HashBoW's defaults (not part of the build; see bench/README.md):
+// Measurements behind HashBoW's defaults (not part of the build; see tools/bench/hashbow_README.md):
 //   retrieval  UKBench-56 top-1 / mAP / N-S for bits, tables, scoring, weighting, selection
 //   grouping   direct-index match counts vs exhaustive matching on same-object UKBench pairs
 //   timing     describe+add and query time per frame at ~1k and ~5k frames, HashBoW vs Database
