@@ -8,6 +8,7 @@
 
 #include "loopdetect/features.h"
 #include "loopdetect/loop_detector.h"
+#include "loopdetect/place_index_options.h"
 #include "loopdetect/vocabulary.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
 
@@ -18,6 +19,17 @@ inline std::shared_ptr<const Vocabulary> FuzzVocabulary() {
   static const auto v = std::make_shared<const Vocabulary>(internal::MakeSyntheticVocabulary(3, 3, 7));
   return v;
 }
+
+// The checkpoint target's indexes: 0 the vocabulary tree of FuzzVocabulary, 1 hashbow, 2 hbst
+// with small leaves (so that six frames split some).
+inline std::unique_ptr<PlaceIndex> FuzzIndex(int which) {
+  PlaceIndexOptions o;
+  o.method = which == 0 ? IndexMethod::kVocabularyTree : which == 1 ? IndexMethod::kHashBow : IndexMethod::kHbst;
+  o.hashbow.bits = 8;
+  o.hbst.max_leaf_size = 8;
+  return MakePlaceIndex(o, FuzzVocabulary(), 1);
+}
+constexpr int kFuzzIndexes = 3;
 
 inline LoopDetectorOptions FuzzDetectorOptions() {
   LoopDetectorOptions o;

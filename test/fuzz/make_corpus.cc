@@ -126,6 +126,12 @@ void Checkpoints() {
   detector.Save(path);
   Write("fuzz_checkpoint", "six_frames.ldck", Read(path));
   std::cerr << "checkpoint seed: 6 frames, " << loops << " loops\n";
+  for (int which = 1; which < fuzz::kFuzzIndexes; ++which) {
+    LoopDetector other(fuzz::FuzzIndex(which), fuzz::FuzzDetectorOptions(), {}, fuzz::FuzzIntrinsics());
+    for (int f = 0; f < 6; ++f) other.Process(fuzz::FuzzFeatures(f % 3, f / 3), f);
+    other.Save(path);
+    Write("fuzz_checkpoint", which == 1 ? "six_frames_hashbow.ldck" : "six_frames_hbst.ldck", Read(path));
+  }
   fs::remove(path);
 }
 
