@@ -71,5 +71,38 @@ TEST(Cli, RunOnTheShippedDemoWritesLoopsMetricsAndTiming) {
   EXPECT_FALSE(Slurp(dir.file("out/config.yaml")).empty());
 }
 
+// index.method hbst / hashbow with no vocabulary file: no training pass, the first frames are
+// already processed by the detector, no vocabulary.ldv written, the method in the saved config.
+TEST(Cli, OnlineMethodsRunWithoutAVocabulary) {
+  for (const char* method : {"hbst", "hashbow"}) {
+    test::TempDir dir;
+    const Outcome o = RunCli("run --config " + kSource + "/config/sample.yaml --set vocabulary.file= --set index.method=" + method +
+                             " --set dataset.max_frames=60 --out " + dir.file("out"));
+    ASSERT_EQ(o.exit_code, 0) << o.output;
+    EXPECT_EQ(o.output.find("training"), std::string::npos) << o.output;
+    EXPECT_FALSE(std::ifstream(dir.file("out/vocabulary.ldv")).good()) << method;
+    const std::string loops = Slurp(dir.file("out/loops.csv"));
+    EXPECT_EQ(std::count(loops.begin(), loops.end(), '\n'), 61);
+    EXPECT_NE(Slurp(dir.file("out/config.yaml")).find(std::string("method: ") + method), std::string::npos);
+  }
+}
+
+TEST(Cli, HashBowBitsTrainedByTheCliDriveARun) {
+  test::TempDir dir;
+  Outcome o = RunCli("vocab hashbow-bits --images " + test::DataPath("ukbench") + " --bits 10 --tables 2 --out " + dir.file("b.ldhb"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  EXPECT_NE(o.output.find("bits_per_table: 10\ntables: 2\n"), std::string::npos) << o.output;
+  const std::string run = "run --config " + kSource + "/config/sample.yaml --set dataset.max_frames=30 --set index.method=hashbow" +
+                          " --set index.hashbow.bit_selection=trained --set index.hashbow.bits_file=" + dir.file("b.ldhb");
+  o = RunCli(run + " --set index.hashbow.bits=10 --set index.hashbow.num_tables=2 --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 0) << o.output;
+  o = RunCli(run + " --out " + dir.file("out2"));  // 16 x 1 asked, the file holds 10 x 2: the options are wrong
+  EXPECT_EQ(o.exit_code, 2) << o.output;
+  EXPECT_NE(o.output.find(dir.file("b.ldhb")), std::string::npos) << o.output;
+  o = RunCli("run --config " + kSource + "/config/sample.yaml --set index.method=hashbow --set index.hashbow.bits=30 --out " + dir.file("o3"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_NE(o.output.find("index: hashbow.bits"), std::string::npos) << o.output;
+}
+
 }  // namespace
 }  // namespace loopdetect

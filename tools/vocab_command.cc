@@ -6,6 +6,7 @@
 #include "loopdetect/core/parallel.h"
 #include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/hashbow_index.h"
 #include "loopdetect/features.h"
 #include "loopdetect/vocabulary.h"
 #include "tools/commands.h"
@@ -27,7 +28,20 @@ struct TrainArgs {
   int threads = 0;
   bool clahe = false;
   std::string out;
+  int hash_bits = 16;   // vocab hashbow-bits
+  int hash_tables = 1;
 };
+
+// The images of the folders, every step-th of each.
+std::vector<std::string> TrainingImages(const TrainArgs& args) {
+  if (args.step < 1) throw InvalidArgumentError("--step must be >= 1");
+  std::vector<std::string> images;
+  for (const std::string& folder : args.image_folders) {
+    const std::vector<std::string> listed = ListImages(folder);
+    for (std::size_t i = 0; i < listed.size(); i += static_cast<std::size_t>(args.step)) images.push_back(listed[i]);
+  }
+  return images;
+}
 
 // Extracts descriptors of every image on all threads, one extractor per thread.
 std::vector<std::vector<Descriptor256>> ExtractAll(const std::vector<std::string>& images,
@@ -59,13 +73,7 @@ int RunTrain(const TrainArgs& args) {
   feature_options.num_features = args.num_features;
   feature_options.clahe = args.clahe;
   feature_options.Check();
-  if (args.step < 1) throw InvalidArgumentError("--step must be >= 1");
-
-  std::vector<std::string> images;
-  for (const std::string& folder : args.image_folders) {
-    const std::vector<std::string> listed = ListImages(folder);
-    for (std::size_t i = 0; i < listed.size(); i += static_cast<std::size_t>(args.step)) images.push_back(listed[i]);
-  }
+  const std::vector<std::string> images = TrainingImages(args);
   std::cerr << "training on " << images.size() << " images, k=" << options.branching << " L=" << options.levels << "\n";
   const auto descriptors = ExtractAll(images, feature_options, internal::ResolveThreads(args.threads));
   std::size_t total = 0;
@@ -84,6 +92,36 @@ int RunTrain(const TrainArgs& args) {
             << "descriptors: " << total << "\n"
             << "words: " << vocabulary.num_words() << "\n"
             << "nodes: " << vocabulary.num_nodes() << "\n"
+            << "training_seconds: " << seconds << "\n";
+  return kExitOk;
+}
+
+// HashBoW's trained bit positions (index.hashbow.bit_selection trained): the bits that maximise
+// the entropy of the codes over the images' descriptors.
+int RunHashBowBits(const TrainArgs& args) {
+  FeatureExtractorOptions feature_options;
+  feature_options.num_features = args.num_features;
+  feature_options.clahe = args.clahe;
+  feature_options.Check();
+  HashBowOptions check;  // the same ranges as the index's
+  check.bits = args.hash_bits;
+  check.num_tables = args.hash_tables;
+  check.Check();
+  const std::vector<std::string> images = TrainingImages(args);
+  std::cerr << "training " << args.hash_tables << " x " << args.hash_bits << " HashBoW bits on " << images.size() << " images\n";
+  std::vector<Descriptor256> all;
+  for (const auto& d : ExtractAll(images, feature_options, internal::ResolveThreads(args.threads))) all.insert(all.end(), d.begin(), d.end());
+  if (all.empty())
+    throw Error("cannot train HashBoW bits on " + CLI::detail::join(args.image_folders, ", ") + ": its images have no features (blank images?)");
+  const auto start = internal::SteadyClock::now();
+  const HashBowBits bits = TrainHashBowBits(all, args.hash_bits, args.hash_tables);
+  const double seconds = internal::SecondsSince(start);
+  SaveHashBowBits(bits, args.out);
+  std::cout << "hashbow bits: " << args.out << "\n"
+            << "images: " << images.size() << "\n"
+            << "descriptors: " << all.size() << "\n"
+            << "bits_per_table: " << bits.bits_per_table << "\n"
+            << "tables: " << bits.num_tables() << "\n"
             << "training_seconds: " << seconds << "\n";
   return kExitOk;
 }
@@ -134,6 +172,18 @@ void AddVocabCommands(CLI::App& app, Action* action) {
   train->add_flag("--clahe", train_args->clahe, "Equalise images with CLAHE before ORB");
   train->add_option("--out", train_args->out, "Output file: .ldv (binary), .txt (ORBvoc), .yml[.gz] (DBoW2)")->required();
   train->callback([action, train_args] { *action = [train_args] { return RunTrain(*train_args); }; });
+
+  auto bits_args = std::make_shared<TrainArgs>();
+  CLI::App* bits = vocab->add_subcommand("hashbow-bits", "Train HashBoW bit positions (entropy-maximising) on image folders");
+  bits->add_option("--images", bits_args->image_folders, "Folder of training images (repeatable)")->required()->check(CLI::ExistingDirectory);
+  bits->add_option("--bits", bits_args->hash_bits, "Bits per hash table (4..24)")->capture_default_str();
+  bits->add_option("--tables", bits_args->hash_tables, "Hash tables (1..8)")->capture_default_str();
+  bits->add_option("--features", bits_args->num_features, "ORB features per image")->capture_default_str();
+  bits->add_option("--step", bits_args->step, "Use every N-th image of each folder")->capture_default_str();
+  bits->add_option("--threads", bits_args->threads, "Worker threads (0 = all cores)")->capture_default_str();
+  bits->add_flag("--clahe", bits_args->clahe, "Equalise images with CLAHE before ORB");
+  bits->add_option("--out", bits_args->out, "Output bits file (for index.hashbow.bits_file)")->required();
+  bits->callback([action, bits_args] { *action = [bits_args] { return RunHashBowBits(*bits_args); }; });
 
   auto convert_in = std::make_shared<std::string>();
   auto convert_out = std::make_shared<std::string>();
