@@ -486,7 +486,7 @@ TEST(HashBowIndexTest, DescriptionListsEveryResultChangingParameter) {
   };
   EXPECT_TRUE(differs([](HashBowOptions& o) { o.bits = 10; }));
   EXPECT_TRUE(differs([](HashBowOptions& o) { o.seed = 1; }));
-  EXPECT_TRUE(differs([](HashBowOptions& o) { o.num_tables = 2; }));
+  EXPECT_TRUE(differs([](HashBowOptions& o) { o.num_tables = 3; }));
   EXPECT_TRUE(differs([](HashBowOptions& o) { o.scoring = ScoringType::kL2; }));
   EXPECT_TRUE(differs([](HashBowOptions& o) { o.weighting = WeightingType::kTf; }));
   EXPECT_TRUE(differs([](HashBowOptions& o) { o.group_bits = 2; }));

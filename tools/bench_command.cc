@@ -178,8 +178,8 @@ void AddBenchCommand(CLI::App& app, Action* action) {
   AddCommonRunOptions(*index, &index_args->common, index_help)->check(CLI::ExistingFile);
   index->add_option("--max-frames", index_args->max_frames, "Use only the first N frames of the dataset");
   index->add_option("--queries", index_args->queries, "Queries per size")->capture_default_str()->check(CLI::PositiveNumber);
-  index->add_option("--sizes", index_args->sizes, "Index sizes, frames")->capture_default_str();
-  index->add_option("--methods", index_args->methods, "Methods (index.method names)")->capture_default_str();
+  index->add_option("--sizes", index_args->sizes, "Index sizes, frames")->delimiter(',')->capture_default_str();
+  index->add_option("--methods", index_args->methods, "Methods (index.method names)")->delimiter(',')->capture_default_str();
   index->add_option("--flip-bits", index_args->flip_bits, "Bits flipped per descriptor when a frame is reused")
       ->capture_default_str()->check(CLI::Range(0, 256));
   index->add_option("--seed", index_args->seed, "Seed of the bit flips")->capture_default_str();

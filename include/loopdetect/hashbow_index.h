@@ -50,9 +50,10 @@ struct HashBowOptions {
   // views). UKBench-56 (1 random table, L1 tf-idf, mean of 5 seeds): mAP 0.79 / 0.77 / 0.82 /
   // 0.83 / 0.82 / 0.81 / 0.80 at 8 / 10 / 12 / 14 / 16 / 20 / 24 bits. The data/kitti_demo
   // sequence (61 revisits; top-1 within 8 m, 3 seeds): 69 / 81 / 84 / 87 % at 12 / 16 / 20 / 24
-  // bits (the tree, trained on that sequence: 95 %). 16: the best of UKBench, flat arrays
-  // (no hash map) and the cheapest add; sequences may prefer 20-24 (tools/bench/hashbow_README.md).
-  int bits = 16;
+  // bits (the tree, trained on that sequence: 95 %). Default 20 (with 2 tables) from the dev
+  // renders (KITTI 06 + 07, loops at precision 1.0 over alpha 0.1-0.5): 265 true loops against
+  // 250 for 16 x 1 (README "Place-recognition methods"); 16 x 1 is the cheapest (flat arrays).
+  int bits = 20;
   // Random bits need no training. Bits trained (TrainHashBowBits) on the data/kitti_demo frames,
   // another domain, gave UKBench-56 mAP 0.85 against 0.82 for random at 16 bits x 1 table and
   // 0.93 against 0.91 at 16 x 4, but 0.77 against 0.81 at 20 x 1 and 0.74 against 0.80 at 24 x 1.
@@ -67,8 +68,9 @@ struct HashBowOptions {
   // the word of another. Buys recall: UKBench-56 mAP at 16 bits 0.82 / 0.88 / 0.91 / 0.93 with
   // 1 / 2 / 4 / 8 tables (the vocabulary tree of data/kitti_demo: 0.88); kitti_demo top-1 at
   // 16 bits 81 / 86 / 91 % with 1 / 2 / 4 tables, at 20 bits 84 / 92 / 94 %. Costs num_tables
-  // times the postings, memory, add and query time. 1 keeps the cost of the vocabulary tree.
-  int num_tables = 1;
+  // times the postings, memory, add and query time (20 x 2 at 20k frames: query 1.9x, add 5x,
+  // memory 2x the vocabulary tree's; `loopdetect bench index`).
+  int num_tables = 2;
   // Similarity of two weighted code histograms (any ScoringType; same semantics as the tree's).
   // UKBench-56 mAP at 12 bits, tf-idf: L1 0.82, L2 and dot product 0.80, chi-square 0.80,
   // Bhattacharyya 0.78.
