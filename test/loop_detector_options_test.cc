@@ -18,7 +18,6 @@ TEST(LoopDetectorOptions, PoseWalkIsOffByDefaultLikeDLoopDetector) {
   EXPECT_FALSE(o.pose_walk_confirm_side);
   EXPECT_FALSE(o.pose_walk_refine_crossing);
   EXPECT_EQ(o.confirm_window, 0);
-  EXPECT_DOUBLE_EQ(o.max_neighbour_inlier_ratio, 0.0);
   EXPECT_NO_THROW(o.Check());
 }
 
@@ -60,18 +59,21 @@ TEST(LoopDetectorOptions, EveryPoseWalkOptionHasAConfigKey) {
   EXPECT_EQ(GetConfigValue(c, "detector.pose_walk_reject"), "false");
 }
 
-TEST(LoopDetectorOptions, ConfirmWindowAndNeighbourRatioHaveConfigKeysAndMustNotBeNegative) {
-  const RunConfig c = MakeRunConfig({"dataset.root=/data/kitti", "detector.confirm_window=10",
-                                     "detector.max_neighbour_inlier_ratio=0.6"});
+TEST(LoopDetectorOptions, ConfirmWindowHasAConfigKeyAndMustNotBeNegative) {
+  const RunConfig c = MakeRunConfig({"dataset.root=/data/kitti", "detector.confirm_window=10"});
   EXPECT_EQ(c.detector.confirm_window, 10);
-  EXPECT_DOUBLE_EQ(c.detector.max_neighbour_inlier_ratio, 0.6);
   EXPECT_EQ(GetConfigValue(c, "detector.confirm_window"), "10");
   LoopDetectorOptions o;
   o.confirm_window = -1;
   EXPECT_THROW(o.Check(), InvalidArgumentError);
-  o.confirm_window = 0;
-  o.max_neighbour_inlier_ratio = -0.1;
-  EXPECT_THROW(o.Check(), InvalidArgumentError);
+}
+
+// Options deleted because they showed no gain on renders they were not chosen on (README,
+// "Options and the renders they were not chosen on"): a config naming one is refused.
+TEST(LoopDetectorOptions, DeletedOptionsAreUnknownKeys) {
+  for (const char* key : {"detector.max_neighbour_inlier_ratio=0.6", "detector.max_inlier_flow_px=40",
+                          "detector.candidate_selection=least_flow"})
+    EXPECT_THROW(MakeRunConfig({"dataset.root=/data/kitti", key}), ConfigError) << key;
 }
 
 }  // namespace

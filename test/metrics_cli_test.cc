@@ -98,14 +98,13 @@ TEST(MetricsCli, BandsAndPoseErrorsOfTheDemoAgreeWithARecomputationFromLoopsCsv)
   const std::string root = kSource + "/data/kitti_demo";
   const test::Outcome o =
       RunCli("run --config " + kSource + "/config/sample.yaml --dataset-root " + root +
-             " --set detector.k=3 --set detector.verify_candidates=1 --set detector.max_neighbour_inlier_ratio=0"
-             " --set detector.max_inlier_flow_px=0 --set verification.min_inliers=12 --out " + dir.file("out"));
+             " --set detector.k=3 --set detector.verify_candidates=1 --set verification.min_inliers=12 --out " + dir.file("out"));
   ASSERT_EQ(o.exit_code, 0) << o.output;
   std::vector<std::string> header;
   const auto rows = ReadLoopsCsv(Slurp(dir.file("out/loops.csv")), &header);
   ASSERT_GE(header.size(), 25u);
   const std::vector<std::string> tail(header.end() - 8, header.end());
-  EXPECT_EQ(tail, (std::vector<std::string>{"neighbour_inlier_ratio", "rotation_qw", "rotation_qx", "rotation_qy", "rotation_qz",
+  EXPECT_EQ(tail, (std::vector<std::string>{"rotation_deg", "rotation_qw", "rotation_qx", "rotation_qy", "rotation_qz",
                                             "localisation_views", "loop_distance", "path_offset"}));
 
   // The ground truth as the README states it: 4 m, 10 s, 25 m driven.

@@ -26,7 +26,7 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
   std::ostringstream csv;
   csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
          "consistent_entries,matches,features,flow_px,has_pose,match_center_x,match_center_y,match_center_z,"
-         "rotation_deg,neighbour_inlier_ratio,rotation_qw,rotation_qx,rotation_qy,rotation_qz,localisation_views,"
+         "rotation_deg,rotation_qw,rotation_qx,rotation_qy,rotation_qz,localisation_views,"
          "loop_distance,path_offset\n";
   for (const DetectionResult& r : results) {
     csv << dataset.frame(r.query).index << ',' << FormatNumber("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
@@ -41,8 +41,7 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
     const double cos_angle = std::clamp((v.rotation.trace() - 1.0) / 2.0, -1.0, 1.0);
     csv << (v.has_pose ? 1 : 0) << ',' << FormatNumber("%.4f", c.x()) << ',' << FormatNumber("%.4f", c.y()) << ','
         << FormatNumber("%.4f", c.z()) << ','
-        << FormatNumber("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << ','
-        << FormatNumber("%.3f", r.neighbour_inlier_ratio) << ',';
+        << FormatNumber("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << ',';
     // R itself (with match_center: t = -R c), so that the pose errors can be recomputed from
     // this file and the poses; w >= 0 picks one of the two quaternions of R.
     Eigen::Vector4d q = Eigen::Vector4d::Zero();

@@ -70,9 +70,6 @@ struct OdometryPose {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();               // camera centre in the odometry frame, metres
 };
 
-enum class CandidateSelection { kMostInliers, kLeastFlow };
-CandidateSelection ParseCandidateSelection(const std::string& name);  // "most_inliers", "least_flow"
-const char* ToString(CandidateSelection selection);
 
 struct LoopDetectorOptions {
   DetectorMode mode = DetectorMode::kDLoopDetector;
@@ -115,12 +112,6 @@ struct LoopDetectorOptions {
   // it is the geometrically closest view, which turns "right street, frame 4-10 m away" into the
   // right frame, at the cost of up to N verifications per candidate loop.
   int verify_candidates = 1;
-  // How the verified candidate is chosen among several: kMostInliers, or kLeastFlow, the one whose
-  // inliers moved least between the two images (the nearest viewpoint).
-  CandidateSelection candidate_selection = CandidateSelection::kMostInliers;
-  // When > 0, reject a verified match whose median inlier flow exceeds this, pixels: the views
-  // match but were taken far apart (the same street seen from metres away). 0 = off.
-  double max_inlier_flow_px = 0.0;
   // Improvement (0 = off, DLoopDetector has nothing like it; needs intrinsics and
   // verification.estimate_pose). Pose walk: a forward camera matches the right street from metres
   // behind (or ahead of) the nearest old frame, and the relative pose says which: the match
@@ -177,13 +168,6 @@ struct LoopDetectorOptions {
   // kUnconfirmed; Process(i+1) reports it in DetectionResult::confirmed_frame. The last frame of
   // a sequence stays pending.
   int confirm_window = 0;
-  // Improvement (0 = off) for sequences whose frames are metres apart (the demo: ~10 m). The
-  // old frames next to the match (match-1, match+1, when eligible) are verified too; the loop is
-  // rejected when one of them keeps more than this fraction of the match's inliers. A query near
-  // an old frame sees it much better than that frame's neighbours; a query halfway between two
-  // old frames (5 m from each) sees both about as well. Useless at ~1 m spacing (KITTI at
-  // 10 Hz), where neighbours always look alike.
-  double max_neighbour_inlier_ratio = 0.0;
 
   void Check() const;  // InvalidArgumentError listing every bad field
 };
@@ -214,7 +198,6 @@ struct DetectionResult {
   int candidates_verified = 0;
   std::int64_t confirmed_frame = -1;  // confirm_window: the previous frame, if this one confirmed it
   double inlier_flow_px = -1.0;
-  double neighbour_inlier_ratio = -1.0;  // max_neighbour_inlier_ratio: the measured ratio (-1: not measured)  // median image motion of the inliers, pixels (-1: not verified)
   // kLocalise: the localisation of the query on the old path (distance and offset are metres with
   // odometry, old-frame steps (localisation_step_frames = 1) without; -1 when not localised).
   int localisation_views = 0;          // old views whose rays agree on the query's position

@@ -272,10 +272,6 @@ std::vector<Binding> MakeBindings() {
   b.push_back(BindInt("detector.max_distance_between_groups", &RunConfig::detector, &L::max_distance_between_groups));
   b.push_back(BindInt("detector.max_distance_between_queries", &RunConfig::detector, &L::max_distance_between_queries));
   b.push_back(BindInt("detector.verify_candidates", &RunConfig::detector, &L::verify_candidates));
-  b.push_back(Bind("detector.candidate_selection",
-                   [](RunConfig& c, const std::string& v) { c.detector.candidate_selection = ParseCandidateSelection(Trim(v)); },
-                   [](const RunConfig& c) { return std::string(ToString(c.detector.candidate_selection)); }));
-  b.push_back(BindNumber("detector.max_inlier_flow_px", &RunConfig::detector, &L::max_inlier_flow_px));
   b.push_back(BindInt("detector.pose_walk_steps", &RunConfig::detector, &L::pose_walk_steps));
   b.push_back(BindNumber("detector.pose_walk_cos", &RunConfig::detector, &L::pose_walk_cos));
   b.push_back(BindBool("detector.pose_walk_reject", &RunConfig::detector, &L::pose_walk_reject));
@@ -285,7 +281,6 @@ std::vector<Binding> MakeBindings() {
   b.push_back(BindNumber("detector.pose_walk_max_flow_px", &RunConfig::detector, &L::pose_walk_max_flow_px));
   b.push_back(BindInt("detector.pose_walk_essential_ransacs", &RunConfig::detector, &L::pose_walk_essential_ransacs));
   b.push_back(BindInt("detector.confirm_window", &RunConfig::detector, &L::confirm_window));
-  b.push_back(BindNumber("detector.max_neighbour_inlier_ratio", &RunConfig::detector, &L::max_neighbour_inlier_ratio));
   // verification
   auto& bv = b;
   auto vint = [&](const std::string& name, int GeometricVerificationOptions::*field) {

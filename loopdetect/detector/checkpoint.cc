@@ -16,7 +16,7 @@ namespace {
 
 const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
 // 2: DetectionResult::confirmed_frame, neighbour_inlier_ratio; 3: odometry, localisation fields;
-// 4: any place index, led by its description
+// 4: any place index, led by its description; neighbour_inlier_ratio gone with its option
 constexpr std::uint32_t kCheckpointVersion = 4;
 
 static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
@@ -42,7 +42,6 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
   out->Put<std::int32_t>(r.candidates_verified);
   out->Put(r.inlier_flow_px);
   out->Put<std::int64_t>(r.confirmed_frame);
-  out->Put(r.neighbour_inlier_ratio);
   out->Put<std::int32_t>(r.localisation_views);
   out->Put<std::uint8_t>(r.localisation_metric);
   out->Put(r.loop_distance);
@@ -85,7 +84,6 @@ DetectionResult GetResult(internal::BinaryReader* in) {
   r.candidates_verified = in->Get<std::int32_t>();
   r.inlier_flow_px = in->Get<double>();
   r.confirmed_frame = in->Get<std::int64_t>();
-  r.neighbour_inlier_ratio = in->Get<double>();
   r.localisation_views = in->Get<std::int32_t>();
   r.localisation_metric = in->Get<std::uint8_t>() != 0;
   r.loop_distance = in->Get<double>();

@@ -75,16 +75,6 @@ DetectorMode ParseDetectorMode(const std::string& name) {
 
 const char* ToString(DetectorMode mode) { return mode == DetectorMode::kDLoopDetector ? "dloopdetector" : "localise"; }
 
-CandidateSelection ParseCandidateSelection(const std::string& name) {
-  if (name == "most_inliers") return CandidateSelection::kMostInliers;
-  if (name == "least_flow") return CandidateSelection::kLeastFlow;
-  throw InvalidArgumentError("unknown candidate selection '" + name + "' (expected most_inliers or least_flow)");
-}
-
-const char* ToString(CandidateSelection selection) {
-  return selection == CandidateSelection::kMostInliers ? "most_inliers" : "least_flow";
-}
-
 void LoopDetectorOptions::Check() const {
   std::string errors;
   auto require = [&](bool ok, const std::string& what, auto value) {
@@ -108,7 +98,6 @@ void LoopDetectorOptions::Check() const {
   require(max_distance_between_groups >= 0, "max_distance_between_groups must be >= 0", max_distance_between_groups);
   require(max_distance_between_queries >= 1, "max_distance_between_queries must be >= 1", max_distance_between_queries);
   require(verify_candidates >= 1, "verify_candidates must be >= 1", verify_candidates);
-  require(max_inlier_flow_px >= 0.0, "max_inlier_flow_px must be >= 0", max_inlier_flow_px);
   require(pose_walk_steps >= 0, "pose_walk_steps must be >= 0", pose_walk_steps);
   require(pose_walk_cos > 0.0 && pose_walk_cos <= 1.0, "pose_walk_cos must be in (0, 1]", pose_walk_cos);
   require(pose_walk_min_inlier_fraction >= 0.0 && pose_walk_min_inlier_fraction <= 1.0,
@@ -117,7 +106,6 @@ void LoopDetectorOptions::Check() const {
   require(pose_walk_essential_ransacs >= -1 && pose_walk_essential_ransacs <= 64,
           "pose_walk_essential_ransacs must be in -1..64", pose_walk_essential_ransacs);
   require(confirm_window >= 0, "confirm_window must be >= 0", confirm_window);
-  require(max_neighbour_inlier_ratio >= 0.0, "max_neighbour_inlier_ratio must be >= 0", max_neighbour_inlier_ratio);
   if (!errors.empty()) throw InvalidArgumentError("invalid detector options:" + errors);
   verification.Check();
 }
@@ -189,29 +177,21 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const IndexedFrame& 
   // Candidates are compared without the pose (it costs ~2 ms); the chosen one gets it below.
   bool have_best = false;
   for (const QueryResult& c : candidates) {
-    const bool with_pose = options.candidate_selection == CandidateSelection::kLeastFlow && intrinsics;
-    GeometricVerificationResult v = VerifyAgainst(features, fv, c.frame, with_pose ? PoseMode::kFull : PoseMode::kNone);
+    GeometricVerificationResult v = VerifyAgainst(features, fv, c.frame, PoseMode::kNone);
     ++r->candidates_verified;
-    const double flow = internal::MedianInlierFlow(v, features, frame_features[c.frame], intrinsics);
     bool better = !have_best || (v.verified && !r->verification.verified);
-    if (have_best && v.verified == r->verification.verified) {
-      better = options.candidate_selection == CandidateSelection::kMostInliers
-                   ? v.num_inliers > r->verification.num_inliers
-                   : (v.verified ? flow < r->inlier_flow_px : v.num_inliers > r->verification.num_inliers);
-    }
+    if (have_best && v.verified == r->verification.verified) better = v.num_inliers > r->verification.num_inliers;
     if (better) {
       have_best = true;
-      r->inlier_flow_px = flow;
       r->verification = std::move(v);
       r->candidate = c.frame;
       r->nss = c.score;
       r->score = c.score * factor;
     }
   }
-  if (r->verification.verified && options.max_inlier_flow_px > 0 && r->inlier_flow_px > options.max_inlier_flow_px) {
-    r->status = DetectionStatus::kFailedGeometry;
-    return;
-  }
+  if (have_best)
+    r->inlier_flow_px = internal::MedianInlierFlow(r->verification, features, frame_features[static_cast<std::size_t>(r->candidate)],
+                                                   intrinsics);
   if (options.mode == DetectorMode::kLocalise && r->verification.verified) {
     // The localisation needs the pose: without intrinsics or pose estimation nothing is localised.
     if (intrinsics && options.verification.estimate_pose)
@@ -229,23 +209,6 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const IndexedFrame& 
     const auto match = static_cast<FrameId>(r->candidate);
     r->verification = VerifyAgainst(features, fv, match, PoseMode::kFull);
     if (r->verification.verified && options.pose_walk_steps > 0 && !PoseWalk(frame, features, r)) {
-      r->status = DetectionStatus::kFailedGeometry;
-      return;
-    }
-  }
-  if (r->verification.verified && options.max_neighbour_inlier_ratio > 0) {
-    const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
-    const bool with_pose = r->verification.has_pose;  // compare like with like
-    int neighbour_inliers = 0;
-    for (const std::int64_t n : {r->candidate - 1, r->candidate + 1}) {
-      if (n < 0 || n > last) continue;
-      const auto f = static_cast<FrameId>(n);
-      const GeometricVerificationResult v = VerifyAgainst(features, fv, f, with_pose ? PoseMode::kFull : PoseMode::kNone);
-      ++r->candidates_verified;
-      neighbour_inliers = std::max(neighbour_inliers, v.num_inliers);
-    }
-    r->neighbour_inlier_ratio = static_cast<double>(neighbour_inliers) / std::max(1, r->verification.num_inliers);
-    if (r->neighbour_inlier_ratio > options.max_neighbour_inlier_ratio) {
       r->status = DetectionStatus::kFailedGeometry;
       return;
     }
