@@ -96,7 +96,7 @@ TEST(Cli, HashBowBitsTrainedByTheCliDriveARun) {
                           " --set index.hashbow.bit_selection=trained --set index.hashbow.bits_file=" + dir.file("b.ldhb");
   o = RunCli(run + " --set index.hashbow.bits=10 --set index.hashbow.num_tables=2 --out " + dir.file("out"));
   EXPECT_EQ(o.exit_code, 0) << o.output;
-  o = RunCli(run + " --out " + dir.file("out2"));  // 16 x 1 asked, the file holds 10 x 2: the options are wrong
+  o = RunCli(run + " --out " + dir.file("out2"));  // the default 20 x 2 asked, the file holds 10 x 2
   EXPECT_EQ(o.exit_code, 2) << o.output;
   EXPECT_NE(o.output.find(dir.file("b.ldhb")), std::string::npos) << o.output;
   o = RunCli("run --config " + kSource + "/config/sample.yaml --set index.method=hashbow --set index.hashbow.bits=30 --out " + dir.file("o3"));

@@ -123,17 +123,18 @@ TEST_P(EveryMethod, DetectorOnTheDemoFindsLoopsNoneAtAWrongPlace) {
   if (GetParam() == IndexMethod::kVocabularyTree) EXPECT_EQ(m.fp, 0);  // as LoopDetector.FindsTheDemoLoops...
 }
 
-TEST_P(EveryMethod, CheckpointAndContinueGivesTheUninterruptedResults) {
+// Both modes: localise verifies old frames against each other and reuses those verifications
+// across queries (not saved in the checkpoint), which must not make a resumed run decide otherwise.
+void ExpectResumeGivesTheUninterruptedResults(IndexMethod method, const LoopDetectorOptions& options) {
   const Demo& demo = DemoSequence();
   const std::size_t n = demo.dataset.size(), cut = n / 2 + 7;
-  LoopDetector uninterrupted(MakeIndex(GetParam()), LoopDetectorOptions{}, {}, demo.dataset.intrinsics());
+  LoopDetector uninterrupted(MakeIndex(method), options, {}, demo.dataset.intrinsics());
   const auto expected = RunDemo(&uninterrupted, 0, n);
   test::TempDir dir;
-  LoopDetector first(MakeIndex(GetParam()), LoopDetectorOptions{}, {}, demo.dataset.intrinsics());
+  LoopDetector first(MakeIndex(method), options, {}, demo.dataset.intrinsics());
   auto results = RunDemo(&first, 0, cut);
   first.Save(dir.file("state.ldck"));
-  LoopDetector resumed =
-      LoopDetector::Load(dir.file("state.ldck"), MakeIndex(GetParam()), LoopDetectorOptions{}, {}, demo.dataset.intrinsics());
+  LoopDetector resumed = LoopDetector::Load(dir.file("state.ldck"), MakeIndex(method), options, {}, demo.dataset.intrinsics());
   EXPECT_EQ(resumed.index().Description(), first.index().Description());
   const auto rest = RunDemo(&resumed, cut, n);
   results.insert(results.end(), rest.begin(), rest.end());
@@ -148,6 +149,14 @@ TEST_P(EveryMethod, CheckpointAndContinueGivesTheUninterruptedResults) {
     loops += expected[i].status == DetectionStatus::kLoop;
   }
   EXPECT_GT(loops, 0);  // the comparison covers decisions that matter
+}
+
+TEST_P(EveryMethod, CheckpointAndContinueGivesTheUninterruptedResults) {
+  ExpectResumeGivesTheUninterruptedResults(GetParam(), LoopDetectorOptions{});
+  LoopDetectorOptions localise;
+  localise.mode = DetectorMode::kLocalise;
+  localise.k = 0;
+  ExpectResumeGivesTheUninterruptedResults(GetParam(), localise);
 }
 
 INSTANTIATE_TEST_SUITE_P(PlaceIndex, EveryMethod,

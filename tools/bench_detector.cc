@@ -66,6 +66,8 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
     vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(args.common.vocabulary));
     CheckDirectIndexLevel(config, *vocabulary, args.common.vocabulary);
   }
+  if (!vocabulary && !args.common.vocabulary.empty())
+    std::cerr << "warning: --vocab " << args.common.vocabulary << " is not used by index.method " << ToString(config.index.method) << "\n";
   std::cerr << "bench detector: " << dataset.size() << " frames, index " << ToString(config.index.method);
   if (vocabulary) std::cerr << ", vocabulary " << vocabulary->num_words() << " words";
   std::cerr << "\n";

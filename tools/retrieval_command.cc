@@ -162,7 +162,7 @@ int RunRetrieval(const RetrievalArgs& args) {
     run.levels = vocabulary->levels();
     run.words = vocabulary->num_words();
   } else if (!args.vocabulary.empty()) {
-    throw InvalidArgumentError("--vocab is for --method vocabulary_tree (" + args.method + " needs none)");
+    throw InvalidArgumentError("--vocab is for --method vocabulary_tree (" + ToString(config.index.method) + " needs none)");
   } else {
     run.vocabulary = "none (online method)";
   }

@@ -61,7 +61,12 @@ void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary
 
 std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
                                                 const std::string& feature_key, const std::vector<Features>* cached) {
-  if (config.index.method != IndexMethod::kVocabularyTree) return nullptr;
+  if (config.index.method != IndexMethod::kVocabularyTree) {
+    if (!config.vocabulary.file.empty())
+      std::cerr << "warning: vocabulary.file " << config.vocabulary.file << " is not used by index.method "
+                << ToString(config.index.method) << "\n";
+    return nullptr;
+  }
   if (!config.vocabulary.file.empty()) {
     auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
     CheckDirectIndexLevel(config, *vocabulary, config.vocabulary.file);

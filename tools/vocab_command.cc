@@ -106,6 +106,7 @@ int RunHashBowBits(const TrainArgs& args) {
   HashBowOptions check;  // the same ranges as the index's
   check.bits = args.hash_bits;
   check.num_tables = args.hash_tables;
+  check.group_bits = 0;  // not this command's
   check.Check();
   const std::vector<std::string> images = TrainingImages(args);
   std::cerr << "training " << args.hash_tables << " x " << args.hash_bits << " HashBoW bits on " << images.size() << " images\n";

@@ -3,7 +3,7 @@
 // Thread safety: Process() and Save() must be called from one thread at a time (the SLAM
 // front end's). While Process() runs, any number of other threads may call num_frames(),
 // result(), loops() and stats(): they read a snapshot guarded by a shared mutex and never see a
-// half-written frame. Everything else (database(), features()) is for the processing thread only.
+// half-written frame. Everything else (index(), features()) is for the processing thread only.
 // Besides OpenCV's own thread pool (which Process(image) uses through ORB extraction), Process()
 // starts threads only with verification.num_threads != 1 (for the pose work of a verification,
 // joined before the verification returns).
@@ -197,7 +197,7 @@ struct DetectionResult {
   int num_features = 0;
   int candidates_verified = 0;
   std::int64_t confirmed_frame = -1;  // confirm_window: the previous frame, if this one confirmed it
-  double inlier_flow_px = -1.0;
+  double inlier_flow_px = -1.0;  // median image motion of the inliers, pixels (-1: not verified)
   // kLocalise: the localisation of the query on the old path (distance and offset are metres with
   // odometry, old-frame steps (localisation_step_frames = 1) without; -1 when not localised).
   int localisation_views = 0;          // old views whose rays agree on the query's position

@@ -65,6 +65,9 @@ class PlaceIndex {
   virtual FrameId Add(const IndexedFrame& frame) = 0;
   // The direct index of an added frame, consistent with a query described now.
   virtual FeatureVector Groups(FrameId frame) const = 0;
+  // True when Groups() of an added frame may change as frames are added (hbst: leaves split), so
+  // that a verification of two added frames must not be reused after an Add.
+  virtual bool GroupsChangeWithAdds() const { return false; }
 
   virtual std::size_t size() const = 0;
   // Entries the index holds, what its memory and query cost grow with (postings of an inverted

@@ -219,9 +219,12 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
     if (i > 0 && !(words[i] > words[i - 1])) in.Fail("previous bag of words is not sorted");
     d.last.bow.entries.push_back({words[i], weights[i]});
   }
-  // Methods that score descriptors rather than words (hbst) describe the previous frame again,
-  // against the loaded index (their scores do not depend on when a frame was described).
-  if (frames > 0 && d.last.bow.empty()) d.last = d.index->Describe(d.frame_features.back().descriptors);
+  // hbst scores descriptors, not words (its saved bag is empty): the previous frame is described
+  // again against the loaded index (its scores do not depend on when a frame was described).
+  if (d.index->method() == IndexMethod::kHbst) {
+    if (!d.last.bow.empty()) in.Fail("previous bag of words for an hbst index");
+    if (frames > 0) d.last = d.index->Describe(d.frame_features.back().descriptors);
+  }
   // The window drives the next detections (entries are incremented): only a state that
   // processing can reach is accepted.
   const auto window = in.Get<TemporalWindow::State>();

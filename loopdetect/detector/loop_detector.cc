@@ -324,6 +324,11 @@ LoopDetector::LoopDetector(std::unique_ptr<PlaceIndex> index, const LoopDetector
                            const FeatureExtractorOptions& feature_options, std::optional<CameraIntrinsics> intrinsics) {
   if (!index) throw InvalidArgumentError("LoopDetector needs a place index");
   if (index->size() != 0) throw InvalidArgumentError("LoopDetector needs an empty place index");
+  if (const auto* tree = dynamic_cast<const VocabularyTreeIndex*>(index.get());
+      tree && tree->database().direct_index_levels_up() != options.direct_index_levels_up)
+    throw InvalidArgumentError("the vocabulary tree index has its direct index " +
+                               std::to_string(tree->database().direct_index_levels_up()) +
+                               " levels up, the options ask for " + std::to_string(options.direct_index_levels_up));
   impl_ = std::make_unique<Impl>(std::move(index), options, feature_options, intrinsics);
   impl_->index_key = impl_->index->Description();
 }
@@ -354,6 +359,9 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, con
     throw InvalidArgumentError("timestamp " + std::to_string(timestamp_s) + " s is before the previous frame's (" +
                                std::to_string(d.timestamps.back()) + " s)");
   const auto start = std::chrono::steady_clock::now();
+  // Old-pair verifications are reused across queries only while they cannot change (checkpoints
+  // do not hold them: a resumed run must decide as if it had never stopped).
+  if (d.index->GroupsChangeWithAdds()) d.old_pairs.clear();
   DetectionResult r;
   r.query = static_cast<FrameId>(d.index->size());
   r.timestamp_s = timestamp_s;

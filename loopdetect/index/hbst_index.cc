@@ -179,6 +179,7 @@ class HbstIndex final : public PlaceIndex {
 
   std::size_t size() const override { return frame_offsets_.size() - 1; }
   std::size_t num_entries() const override { return descriptors_.size(); }
+  bool GroupsChangeWithAdds() const override { return true; }
 
   std::size_t MemoryBytes() const override {
     return tree_.MemoryBytes() + descriptors_.capacity() * sizeof(Descriptor256) + frame_offsets_.capacity() * sizeof(std::uint64_t) +
