@@ -122,14 +122,6 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
     stage[4].push_back(r.times.total_ms - r.times.features_ms);
   }
 
-  // 3. Query time as the database grows (bags of the sequence's frames, added in turn); the other
-  // methods: `bench index`.
-  if (!vocabulary) return identical ? 0 : 1;
-  std::vector<BowVector> bows(features.size());
-  std::vector<FeatureVector> fvs(features.size());
-  for (std::size_t i = 0; i < features.size(); ++i)
-    vocabulary->Transform(features[i].descriptors, config.detector.direct_index_levels_up, &bows[i], &fvs[i]);
-  Database database(vocabulary, config.detector.direct_index_levels_up);
   std::printf("\nper-frame cost over %zu frames (median ms)\n", dataset.size());
   std::printf("  ORB extraction alone             %8.3f   (decoding + ORB: wall %.1f ms/frame before the replays, %.1f after)\n",
               UpperMedian(orb_ms), orb_wall_before_ms / dataset.size(), orb_wall_after_ms / dataset.size());
@@ -147,6 +139,14 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
               pipelined_ms / orb_wall_ms, identical ? "identical" : "DIFFER");
   std::printf("  estimates from the sequential times: lockstep %.2fx, unbounded queue %.2fx ORB alone\n",
               lockstep_ms / orb_wall_ms, std::max(extraction_sum_ms, detector_sum_ms) / orb_wall_ms);
+  // 3. Query time as the database grows (bags of the sequence's frames, added in turn); the other
+  // methods: `bench index`.
+  if (!vocabulary) return identical ? 0 : 1;
+  std::vector<BowVector> bows(features.size());
+  std::vector<FeatureVector> fvs(features.size());
+  for (std::size_t i = 0; i < features.size(); ++i)
+    vocabulary->Transform(features[i].descriptors, config.detector.direct_index_levels_up, &bows[i], &fvs[i]);
+  Database database(vocabulary, config.detector.direct_index_levels_up);
   std::printf("\nquery time vs database size (median of %d queries, ms)\n", args.queries);
   std::printf("  %8s %12s %14s %10s %12s\n", "frames", "postings", "inverted idx", "brute", "ratio");
   std::size_t next = 0;
