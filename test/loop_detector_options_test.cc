@@ -12,8 +12,6 @@ TEST(LoopDetectorOptions, PoseWalkIsOffByDefaultLikeDLoopDetector) {
   const LoopDetectorOptions o;
   EXPECT_EQ(o.pose_walk_steps, 0);
   EXPECT_EQ(o.verify_candidates, 1);
-  EXPECT_DOUBLE_EQ(o.pose_walk_min_inlier_fraction, 0.0);
-  EXPECT_DOUBLE_EQ(o.pose_walk_max_flow_px, 0.0);
   EXPECT_EQ(o.pose_walk_essential_ransacs, -1);  // the walk's steps use the verification's pose
   EXPECT_FALSE(o.pose_walk_confirm_side);
   EXPECT_FALSE(o.pose_walk_refine_crossing);
@@ -25,8 +23,6 @@ TEST(LoopDetectorOptions, OutOfRangePoseWalkValuesAreAllListed) {
   LoopDetectorOptions o;
   o.pose_walk_steps = -1;
   o.pose_walk_cos = 0.0;
-  o.pose_walk_min_inlier_fraction = 1.5;
-  o.pose_walk_max_flow_px = -2.0;
   o.pose_walk_essential_ransacs = 65;
   try {
     o.Check();
@@ -35,22 +31,17 @@ TEST(LoopDetectorOptions, OutOfRangePoseWalkValuesAreAllListed) {
     const std::string what = e.what();
     EXPECT_NE(what.find("pose_walk_steps"), std::string::npos) << what;
     EXPECT_NE(what.find("pose_walk_cos"), std::string::npos) << what;
-    EXPECT_NE(what.find("pose_walk_min_inlier_fraction"), std::string::npos) << what;
-    EXPECT_NE(what.find("pose_walk_max_flow_px"), std::string::npos) << what;
     EXPECT_NE(what.find("pose_walk_essential_ransacs must be in -1..64"), std::string::npos) << what;
   }
 }
 
 TEST(LoopDetectorOptions, EveryPoseWalkOptionHasAConfigKey) {
   const RunConfig c = MakeRunConfig({"dataset.root=/data/kitti", "detector.pose_walk_steps=30", "detector.pose_walk_cos=0.5",
-                                     "detector.pose_walk_reject=false", "detector.pose_walk_min_inlier_fraction=0.25",
-                                     "detector.pose_walk_max_flow_px=80", "detector.pose_walk_essential_ransacs=0",
+                                     "detector.pose_walk_reject=false", "detector.pose_walk_essential_ransacs=0",
                                      "detector.pose_walk_confirm_side=true", "detector.pose_walk_refine_crossing=true"});
   EXPECT_EQ(c.detector.pose_walk_steps, 30);
   EXPECT_DOUBLE_EQ(c.detector.pose_walk_cos, 0.5);
   EXPECT_FALSE(c.detector.pose_walk_reject);
-  EXPECT_DOUBLE_EQ(c.detector.pose_walk_min_inlier_fraction, 0.25);
-  EXPECT_DOUBLE_EQ(c.detector.pose_walk_max_flow_px, 80.0);
   EXPECT_EQ(c.detector.pose_walk_essential_ransacs, 0);
   EXPECT_TRUE(c.detector.pose_walk_confirm_side);
   EXPECT_TRUE(c.detector.pose_walk_refine_crossing);
@@ -72,7 +63,8 @@ TEST(LoopDetectorOptions, ConfirmWindowHasAConfigKeyAndMustNotBeNegative) {
 // "Options and the renders they were not chosen on"): a config naming one is refused.
 TEST(LoopDetectorOptions, DeletedOptionsAreUnknownKeys) {
   for (const char* key : {"detector.max_neighbour_inlier_ratio=0.6", "detector.max_inlier_flow_px=40",
-                          "detector.candidate_selection=least_flow"})
+                          "detector.candidate_selection=least_flow", "detector.pose_walk_min_inlier_fraction=0.25",
+                          "detector.pose_walk_max_flow_px=80"})
     EXPECT_THROW(MakeRunConfig({"dataset.root=/data/kitti", key}), ConfigError) << key;
 }
 

@@ -144,13 +144,6 @@ struct LoopDetectorOptions {
   // still 3-4 m before the passing point. Its frames count against pose_walk_steps. A first match
   // that already reads "beside" is kept as it is (no walk, no refinement).
   bool pose_walk_refine_crossing = false;
-  // Reject the loop when the walk's match keeps fewer than this fraction of the inliers of the
-  // frame it started from (0 = off), in [0, 1].
-  double pose_walk_min_inlier_fraction = 0.0;
-  // When > 0, after the walk, reject a match whose rotation-compensated median inlier flow (the
-  // parallax left by the translation between the views, pixels) exceeds this: at the crossing
-  // the translation is sideways, so large parallax means the old path passes metres away.
-  double pose_walk_max_flow_px = 0.0;
   // Five-point RANSAC starts of the pose estimated at each step of the walk (the walk only needs
   // the side the old camera is on, not a pose for a SLAM back end), 0..64; -1 = the same as
   // verification.pose_essential_ransacs. The frame the walk ends on is verified again with the

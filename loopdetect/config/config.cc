@@ -277,8 +277,6 @@ std::vector<Binding> MakeBindings() {
   b.push_back(BindBool("detector.pose_walk_reject", &RunConfig::detector, &L::pose_walk_reject));
   b.push_back(BindBool("detector.pose_walk_confirm_side", &RunConfig::detector, &L::pose_walk_confirm_side));
   b.push_back(BindBool("detector.pose_walk_refine_crossing", &RunConfig::detector, &L::pose_walk_refine_crossing));
-  b.push_back(BindNumber("detector.pose_walk_min_inlier_fraction", &RunConfig::detector, &L::pose_walk_min_inlier_fraction));
-  b.push_back(BindNumber("detector.pose_walk_max_flow_px", &RunConfig::detector, &L::pose_walk_max_flow_px));
   b.push_back(BindInt("detector.pose_walk_essential_ransacs", &RunConfig::detector, &L::pose_walk_essential_ransacs));
   b.push_back(BindInt("detector.confirm_window", &RunConfig::detector, &L::confirm_window));
   // verification

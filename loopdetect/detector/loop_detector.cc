@@ -100,9 +100,6 @@ void LoopDetectorOptions::Check() const {
   require(verify_candidates >= 1, "verify_candidates must be >= 1", verify_candidates);
   require(pose_walk_steps >= 0, "pose_walk_steps must be >= 0", pose_walk_steps);
   require(pose_walk_cos > 0.0 && pose_walk_cos <= 1.0, "pose_walk_cos must be in (0, 1]", pose_walk_cos);
-  require(pose_walk_min_inlier_fraction >= 0.0 && pose_walk_min_inlier_fraction <= 1.0,
-          "pose_walk_min_inlier_fraction must be in [0, 1]", pose_walk_min_inlier_fraction);
-  require(pose_walk_max_flow_px >= 0.0, "pose_walk_max_flow_px must be >= 0", pose_walk_max_flow_px);
   require(pose_walk_essential_ransacs >= -1 && pose_walk_essential_ransacs <= 64,
           "pose_walk_essential_ransacs must be in -1..64", pose_walk_essential_ransacs);
   require(confirm_window >= 0, "confirm_window must be >= 0", confirm_window);

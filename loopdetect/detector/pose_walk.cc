@@ -36,17 +36,13 @@ class LoopDetector::Impl::PoseWalker {
     if (step_ != 0) {
       WalkToTheCrossing();
       if (!crossed_ && options_.pose_walk_reject) return false;
-      const int start_inliers = r_->verification.num_inliers;
       const bool refined = crossed_ && options_.pose_walk_refine_crossing && detector_.WalkSide(reading_) == 0 &&
                            RefineTheCrossing();
       AdoptTheWalksEnd(refined);
-      // Nearer the query the view should get better, not worse: losing most inliers on the way
-      // means the old path turns away from the query's.
-      if (r_->verification.num_inliers < options_.pose_walk_min_inlier_fraction * start_inliers) return false;
     }
     r_->inlier_flow_px = internal::MedianInlierFlow(
         r_->verification, features_, detector_.frame_features[static_cast<FrameId>(r_->candidate)], detector_.intrinsics);
-    return options_.pose_walk_max_flow_px <= 0 || r_->inlier_flow_px <= options_.pose_walk_max_flow_px;
+    return true;
   }
 
  private:
