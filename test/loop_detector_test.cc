@@ -15,41 +15,14 @@
 #include "loopdetect/metrics.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
 #include "loopdetect/vocabulary_tree_index.h"
+#include "test/demo_sequence.h"
 #include "test/fixture_util.h"
 #include "test/test_util.h"
 
 namespace loopdetect {
 namespace {
 
-// The shipped demo sequence (data/kitti_demo: 413 frames rendered along KITTI 00, 61 frames with a
-// true loop), its features extracted once for every test of this file.
-struct DemoSequence {
-  Dataset dataset;
-  std::vector<Features> features;
-  std::shared_ptr<const Vocabulary> vocabulary;
-};
-
-const DemoSequence& Demo() {
-  static const DemoSequence demo = [] {
-    DatasetOptions o;
-    o.type = DatasetType::kKitti;
-    o.root = std::string(LOOPDETECT_SOURCE_DIR) + "/data/kitti_demo";
-    o.sequence = "00";
-    DemoSequence d{Dataset::Open(o), {}, nullptr};
-    const FeatureExtractor extractor;
-    std::vector<std::vector<Descriptor256>> training;
-    for (std::size_t i = 0; i < d.dataset.size(); ++i) {
-      d.features.push_back(extractor.Extract(d.dataset.LoadImage(i)));
-      if (i % 3 == 0) training.push_back(d.features.back().descriptors);
-    }
-    VocabularyTrainOptions vo;
-    vo.branching = 10;
-    vo.levels = 5;
-    d.vocabulary = std::make_shared<Vocabulary>(Vocabulary::Train(training, vo));
-    return d;
-  }();
-  return demo;
-}
+using test::Demo;
 
 LoopDetectorOptions DemoOptions() {
   LoopDetectorOptions o;

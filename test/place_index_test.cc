@@ -16,39 +16,15 @@
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/metrics.h"
 #include "loopdetect/place_index_options.h"
+#include "test/demo_sequence.h"
 #include "test/fixture_util.h"
 #include "test/test_util.h"
 
 namespace loopdetect {
 namespace {
 
-struct Demo {
-  Dataset dataset;
-  std::vector<Features> features;
-  std::shared_ptr<const Vocabulary> vocabulary;  // trained on every 3rd frame (the tree needs one)
-};
-
-const Demo& DemoSequence() {
-  static const Demo demo = [] {
-    DatasetOptions o;
-    o.type = DatasetType::kKitti;
-    o.root = std::string(LOOPDETECT_SOURCE_DIR) + "/data/kitti_demo";
-    o.sequence = "00";
-    Demo d{Dataset::Open(o), {}, nullptr};
-    const FeatureExtractor extractor;
-    std::vector<std::vector<Descriptor256>> training;
-    for (std::size_t i = 0; i < d.dataset.size(); ++i) {
-      d.features.push_back(extractor.Extract(d.dataset.LoadImage(i)));
-      if (i % 3 == 0) training.push_back(d.features.back().descriptors);
-    }
-    VocabularyTrainOptions vo;
-    vo.branching = 10;
-    vo.levels = 5;
-    d.vocabulary = std::make_shared<Vocabulary>(Vocabulary::Train(training, vo));
-    return d;
-  }();
-  return demo;
-}
+using test::Demo;
+using test::DemoSequence;
 
 PlaceIndexOptions OptionsOf(IndexMethod method) {
   PlaceIndexOptions o;
@@ -57,13 +33,13 @@ PlaceIndexOptions OptionsOf(IndexMethod method) {
 }
 
 std::unique_ptr<PlaceIndex> MakeIndex(IndexMethod method) {
-  return MakePlaceIndex(OptionsOf(method), DemoSequence().vocabulary, 2);
+  return MakePlaceIndex(OptionsOf(method), Demo().vocabulary, 2);
 }
 
 class EveryMethod : public ::testing::TestWithParam<IndexMethod> {};
 
 TEST_P(EveryMethod, QueriesKeepTheContractAndFindTheFrameItself) {
-  const Demo& demo = DemoSequence();
+  const DemoSequence& demo = Demo();
   std::unique_ptr<PlaceIndex> index = MakeIndex(GetParam());
   const std::size_t n = 150;
   for (std::size_t i = 0; i < n; ++i) EXPECT_EQ(index->Add(index->Describe(demo.features[i].descriptors)), i);
@@ -101,14 +77,14 @@ TEST_P(EveryMethod, QueriesKeepTheContractAndFindTheFrameItself) {
 std::vector<DetectionResult> RunDemo(LoopDetector* detector, std::size_t begin, std::size_t end) {
   std::vector<DetectionResult> out;
   for (std::size_t i = begin; i < end; ++i)
-    out.push_back(detector->Process(DemoSequence().features[i], DemoSequence().dataset.frame(i).timestamp_s));
+    out.push_back(detector->Process(Demo().features[i], Demo().dataset.frame(i).timestamp_s));
   return out;
 }
 
 // The demo's shipped settings (config/sample.yaml, chosen for the tree) with each index: loops are
 // found, none at a wrong place (farther than 6 m by the poses), at most one a lane beside.
 TEST_P(EveryMethod, DetectorOnTheDemoFindsLoopsNoneAtAWrongPlace) {
-  const Demo& demo = DemoSequence();
+  const DemoSequence& demo = Demo();
   const RunConfig config = LoadRunConfig(std::string(LOOPDETECT_SOURCE_DIR) + "/config/sample.yaml");
   LoopDetector detector(MakeIndex(GetParam()), config.detector, {}, demo.dataset.intrinsics());
   const auto results = RunDemo(&detector, 0, demo.dataset.size());
@@ -120,13 +96,15 @@ TEST_P(EveryMethod, DetectorOnTheDemoFindsLoopsNoneAtAWrongPlace) {
   EXPECT_EQ(m.fp, m.fp_bands.radius_to_6m) << ToString(GetParam());
   EXPECT_LE(m.fp, 1) << ToString(GetParam());
   EXPECT_GE(m.tp, 5) << ToString(GetParam());
-  if (GetParam() == IndexMethod::kVocabularyTree) EXPECT_EQ(m.fp, 0);  // as LoopDetector.FindsTheDemoLoops...
+  if (GetParam() == IndexMethod::kVocabularyTree) {
+    EXPECT_EQ(m.fp, 0);  // as LoopDetector.FindsTheDemoLoops...
+  }
 }
 
 // Both modes: localise verifies old frames against each other and reuses those verifications
 // across queries (not saved in the checkpoint), which must not make a resumed run decide otherwise.
 void ExpectResumeGivesTheUninterruptedResults(IndexMethod method, const LoopDetectorOptions& options) {
-  const Demo& demo = DemoSequence();
+  const DemoSequence& demo = Demo();
   const std::size_t n = demo.dataset.size(), cut = n / 2 + 7;
   LoopDetector uninterrupted(MakeIndex(method), options, {}, demo.dataset.intrinsics());
   const auto expected = RunDemo(&uninterrupted, 0, n);
@@ -164,7 +142,7 @@ INSTANTIATE_TEST_SUITE_P(PlaceIndex, EveryMethod,
                          [](const ::testing::TestParamInfo<IndexMethod>& info) { return ToString(info.param); });
 
 TEST(PlaceIndex, ACheckpointLoadsOnlyIntoTheIndexThatMadeIt) {
-  const Demo& demo = DemoSequence();
+  const DemoSequence& demo = Demo();
   test::TempDir dir;
   LoopDetector detector(MakeIndex(IndexMethod::kHbst), LoopDetectorOptions{});
   RunDemo(&detector, 0, 20);

@@ -6,6 +6,7 @@
 
 #include "loopdetect/core/binary_io.h"
 #include "loopdetect/core/file_util.h"
+#include "loopdetect/database/inverted_scoring.h"
 #include "loopdetect/errors.h"
 
 namespace loopdetect {
@@ -50,21 +51,6 @@ FrameId Database::Add(const std::vector<Descriptor256>& descriptors) {
   return Add(bow, fv);
 }
 
-namespace {
-
-// Per-posting term of each scoring, summed over the words two vectors share (see scoring.cc).
-template <ScoringType S>
-inline double Term(double q, double d, double log_eps) {
-  if constexpr (S == ScoringType::kL1) return std::min(q, d);  // |q-d| - q - d = -2 min(q, d) for q, d > 0
-  if constexpr (S == ScoringType::kL2 || S == ScoringType::kDotProduct) return q * d;
-  if constexpr (S == ScoringType::kChiSquare) return q * d / (q + d);
-  if constexpr (S == ScoringType::kKL) return q * (log_eps - std::log(d));
-  if constexpr (S == ScoringType::kBhattacharyya) return std::sqrt(q * d);
-  return 0.0;
-}
-
-}  // namespace
-
 // One pass over the touched postings into a dense per-frame array; no per-posting bookkeeping,
 // the array is scanned once afterwards (a 20k-frame scan costs less than tracking touches).
 template <ScoringType S>
@@ -76,59 +62,27 @@ void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) co
     if (q <= 0.0) continue;
     for (const Posting& p : postings_[e.word]) {
       if (p.frame > last) break;  // postings are in frame order
-      acc[p.frame] += Term<S>(q, p.weight, log_eps);
+      acc[p.frame] += internal::PostingTerm<S>(q, p.weight, log_eps);
     }
   }
 }
 
 std::vector<QueryResult> Database::Query(const BowVector& bow, int max_results, std::int64_t max_frame) const {
-  std::vector<QueryResult> results;
-  if (max_frame < 0 || max_results <= 0 || direct_index_.empty()) return results;
+  if (max_frame < 0 || max_results <= 0 || direct_index_.empty()) return {};
   const auto last = static_cast<FrameId>(std::min<std::int64_t>(max_frame, static_cast<std::int64_t>(size()) - 1));
   const ScoringType scoring = vocabulary_->scoring();
   const double log_eps = std::log(std::numeric_limits<double>::epsilon());
-  switch (scoring) {
-    case ScoringType::kL1: Accumulate<ScoringType::kL1>(bow, last, log_eps); break;
-    case ScoringType::kL2: Accumulate<ScoringType::kL2>(bow, last, log_eps); break;
-    case ScoringType::kChiSquare: Accumulate<ScoringType::kChiSquare>(bow, last, log_eps); break;
-    case ScoringType::kKL: Accumulate<ScoringType::kKL>(bow, last, log_eps); break;
-    case ScoringType::kBhattacharyya: Accumulate<ScoringType::kBhattacharyya>(bow, last, log_eps); break;
-    case ScoringType::kDotProduct: Accumulate<ScoringType::kDotProduct>(bow, last, log_eps); break;
-  }
-  double kl_constant = 0.0;  // KL: the sum over all query words, corrected per shared word above
-  if (scoring == ScoringType::kKL)
-    for (const BowEntry& e : bow.entries)
-      if (e.weight > 0) kl_constant += e.weight * (std::log(e.weight) - log_eps);
+  internal::WithScoring(scoring, [&](auto s) { Accumulate<decltype(s)::value>(bow, last, log_eps); });
+  const double kl_constant = internal::KlConstant(scoring, bow, log_eps);
   // Every term above is non-zero for positive weights, so a zero sum means "no shared word".
-  // The best max_results are kept in a min-heap while scanning, instead of sorting every frame.
-  auto better = [](const QueryResult& a, const QueryResult& b) { return a.score > b.score || (a.score == b.score && a.frame < b.frame); };
-  const auto k = static_cast<std::size_t>(max_results);
-  results.reserve(std::min<std::size_t>(k, static_cast<std::size_t>(last) + 1));
+  internal::BestResults best(static_cast<std::size_t>(max_results), static_cast<std::size_t>(last) + 1);
   for (FrameId f = 0; f <= last; ++f) {
     const double acc = accumulated_[f];
     if (acc == 0.0) continue;
     accumulated_[f] = 0.0;
-    double score = 0.0;
-    switch (scoring) {
-      case ScoringType::kL1: score = acc; break;
-      case ScoringType::kL2: score = acc >= 1.0 ? 1.0 : 1.0 - std::sqrt(1.0 - acc); break;
-      case ScoringType::kChiSquare: score = 2.0 * acc; break;
-      case ScoringType::kKL: score = std::exp(-(kl_constant + acc)); break;
-      case ScoringType::kBhattacharyya:
-      case ScoringType::kDotProduct: score = acc; break;
-    }
-    const QueryResult r{f, score};
-    if (results.size() < k) {
-      results.push_back(r);
-      std::push_heap(results.begin(), results.end(), better);  // worst kept result on top
-    } else if (better(r, results.front())) {
-      std::pop_heap(results.begin(), results.end(), better);
-      results.back() = r;
-      std::push_heap(results.begin(), results.end(), better);
-    }
+    best.Offer({f, internal::ScoreOfSum(scoring, acc, kl_constant)});
   }
-  std::sort(results.begin(), results.end(), better);
-  return results;
+  return best.Take();
 }
 
 BowVector Database::bow(FrameId frame) const {

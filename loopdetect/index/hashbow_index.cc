@@ -12,6 +12,7 @@
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/core/random.h"
+#include "loopdetect/database/inverted_scoring.h"
 #include "loopdetect/errors.h"
 
 namespace loopdetect {
@@ -44,17 +45,6 @@ double Entropy(const std::vector<std::uint32_t>& counts, double n) {
   for (std::uint32_t c : counts)
     if (c > 0) h -= c / n * std::log(c / n);
   return h;
-}
-
-// Per-posting term of each scoring, summed over the words two vectors share (as Database).
-template <ScoringType S>
-inline double TermOf(double q, double d, double log_eps) {
-  if constexpr (S == ScoringType::kL1) return std::min(q, d);
-  if constexpr (S == ScoringType::kL2 || S == ScoringType::kDotProduct) return q * d;
-  if constexpr (S == ScoringType::kChiSquare) return q * d / (q + d);
-  if constexpr (S == ScoringType::kKL) return q * (log_eps - std::log(d));
-  if constexpr (S == ScoringType::kBhattacharyya) return std::sqrt(q * d);
-  return 0.0;
 }
 
 // Weights use the IDF of the frames added so far, for the added frames as for the query: each
@@ -122,45 +112,23 @@ class HashBowIndex final : public PlaceIndex {
   }
 
   std::vector<QueryResult> Query(const IndexedFrame& query, int max_results, std::int64_t max_frame) const override {
-    std::vector<QueryResult> results;
-    if (max_frame < 0 || max_results <= 0 || size() == 0) return results;
+    if (max_frame < 0 || max_results <= 0 || size() == 0) return {};
     const auto last = static_cast<FrameId>(std::min<std::int64_t>(max_frame, static_cast<std::int64_t>(size()) - 1));
     const double a = IdfOffset();
     for (FrameId f = 0; f <= last; ++f) inv_norm_[f] = InverseNorm(f, a);
     const BowVector& bow = query.bow;
     const double log_eps = std::log(std::numeric_limits<double>::epsilon());
-    switch (options_.scoring) {
-      case ScoringType::kL1: Accumulate<ScoringType::kL1>(bow, last, a, log_eps); break;
-      case ScoringType::kL2: Accumulate<ScoringType::kL2>(bow, last, a, log_eps); break;
-      case ScoringType::kChiSquare: Accumulate<ScoringType::kChiSquare>(bow, last, a, log_eps); break;
-      case ScoringType::kKL: Accumulate<ScoringType::kKL>(bow, last, a, log_eps); break;
-      case ScoringType::kBhattacharyya: Accumulate<ScoringType::kBhattacharyya>(bow, last, a, log_eps); break;
-      case ScoringType::kDotProduct: Accumulate<ScoringType::kDotProduct>(bow, last, a, log_eps); break;
-    }
-    double kl_constant = 0.0;  // KL: the sum over all query words, corrected per shared word
-    if (options_.scoring == ScoringType::kKL)
-      for (const BowEntry& e : bow.entries)
-        if (e.weight > 0) kl_constant += e.weight * (std::log(e.weight) - log_eps);
-    auto better = [](const QueryResult& x, const QueryResult& y) { return x.score > y.score || (x.score == y.score && x.frame < y.frame); };
-    const auto k = static_cast<std::size_t>(max_results);
+    internal::WithScoring(options_.scoring, [&](auto s) { Accumulate<decltype(s)::value>(bow, last, a, log_eps); });
+    const double kl_constant = internal::KlConstant(options_.scoring, bow, log_eps);
+    internal::BestResults best(static_cast<std::size_t>(max_results), static_cast<std::size_t>(last) + 1);
     for (FrameId f = 0; f <= last; ++f) {
       const double acc = accumulated_[f];
       if (acc == 0.0) continue;  // no shared word (every term is non-zero for positive weights)
       accumulated_[f] = 0.0;
-      const double score = FinalScore(acc, kl_constant);
-      if (!(score > 0.0)) continue;
-      const QueryResult r{f, score};
-      if (results.size() < k) {
-        results.push_back(r);
-        std::push_heap(results.begin(), results.end(), better);  // worst kept result on top
-      } else if (better(r, results.front())) {
-        std::pop_heap(results.begin(), results.end(), better);
-        results.back() = r;
-        std::push_heap(results.begin(), results.end(), better);
-      }
+      const double score = internal::ScoreOfSum(options_.scoring, acc, kl_constant);
+      if (score > 0.0) best.Offer({f, score});
     }
-    std::sort(results.begin(), results.end(), better);
-    return results;
+    return best.Take();
   }
 
   double Score(const IndexedFrame& x, const IndexedFrame& y) const override { return loopdetect::Score(options_.scoring, x.bow, y.bow); }
@@ -366,18 +334,6 @@ class HashBowIndex final : public PlaceIndex {
     return bow;
   }
 
-  double FinalScore(double acc, double kl_constant) const {
-    switch (options_.scoring) {
-      case ScoringType::kL1: return acc;
-      case ScoringType::kL2: return acc >= 1.0 ? 1.0 : 1.0 - std::sqrt(1.0 - acc);
-      case ScoringType::kChiSquare: return 2.0 * acc;
-      case ScoringType::kKL: return std::exp(-(kl_constant + acc));
-      case ScoringType::kBhattacharyya:
-      case ScoringType::kDotProduct: return acc;
-    }
-    return 0.0;
-  }
-
   // One pass over the touched postings into a dense per-frame array (as Database::Accumulate);
   // a posting's weight is its term x the word's current IDF x its frame's inverse norm.
   template <ScoringType S>
@@ -393,7 +349,7 @@ class HashBowIndex final : public PlaceIndex {
       const double idf = use_idf_ ? a - std::log(1.0 + static_cast<double>(list.size())) : 1.0;
       for (const Posting& p : list) {
         if (p.frame > last) break;  // postings are in frame order
-        acc[p.frame] += TermOf<S>(q, p.term * idf * inv_norm[p.frame], log_eps);
+        acc[p.frame] += internal::PostingTerm<S>(q, p.term * idf * inv_norm[p.frame], log_eps);
       }
     }
   }
