@@ -1,9 +1,9 @@
 #include "loopdetect/place_index.h"
 #include "loopdetect/place_index_options.h"
 
-#include <cctype>
 #include <sstream>
 
+#include "loopdetect/core/names.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/vocabulary_tree_index.h"
 
@@ -19,8 +19,7 @@ std::string ToString(IndexMethod method) {
 }
 
 IndexMethod ParseIndexMethod(const std::string& name) {
-  std::string n = name;
-  for (char& c : n) c = c == '-' ? '_' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string n = internal::CanonicalName(name);
   if (n == "vocabulary_tree") return IndexMethod::kVocabularyTree;
   if (n == "hashbow") return IndexMethod::kHashBow;
   if (n == "hbst") return IndexMethod::kHbst;

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 
+#include "loopdetect/core/names.h"
 #include "loopdetect/core/parallel.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/verification/epipolar.h"
@@ -21,8 +22,7 @@ std::string ToString(MatchingMethod method) {
 }
 
 MatchingMethod ParseMatchingMethod(const std::string& name) {
-  std::string n = name;
-  for (char& c : n) c = c == '-' ? '_' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string n = internal::CanonicalName(name);
   if (n == "direct_index") return MatchingMethod::kDirectIndex;
   if (n == "exhaustive") return MatchingMethod::kExhaustive;
   if (n == "none") return MatchingMethod::kNone;
