@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -450,6 +451,56 @@ TEST(GeometricVerification, SyntheticTwoViewPoseIsRecoveredAccurately) {
     }
     EXPECT_GE(true_inliers, 290);
   }
+}
+
+// The pose covariance a back end weighs a loop with: symmetric positive definite, shrinking
+// with more inliers, and consistent with the errors the pose really has (normalised estimation
+// error squared, averaged over independent scenes, near the 5 degrees of freedom).
+GeometricVerificationResult VerifyWithPose(const SyntheticPair& s) {
+  GeometricVerificationOptions options;
+  options.method = MatchingMethod::kExhaustive;
+  return GeometricVerifier(options).Verify(s.query, {}, s.match, {}, s.intrinsics);
+}
+
+TEST(GeometricVerification, PoseCovarianceIsPositiveDefiniteAndShrinksWithMoreInliers) {
+  const GeometricVerificationResult few = VerifyWithPose(MakeSyntheticPair(11, 60, 0, Eigen::Vector3d(-1.0, 0.2, 0.3), 0.5));
+  const GeometricVerificationResult many = VerifyWithPose(MakeSyntheticPair(11, 400, 0, Eigen::Vector3d(-1.0, 0.2, 0.3), 0.5));
+  for (const GeometricVerificationResult* r : {&few, &many}) {
+    ASSERT_TRUE(r->has_pose && r->has_pose_covariance);
+    EXPECT_LT((r->pose_covariance - r->pose_covariance.transpose()).norm(), 1e-12 * r->pose_covariance.norm());
+    using Matrix5d = Eigen::Matrix<double, 5, 5>;
+    const Eigen::SelfAdjointEigenSolver<Matrix5d> eigen(r->pose_covariance);
+    EXPECT_GT(eigen.eigenvalues().minCoeff(), 0.0);
+    // The basis spans the plane orthogonal to the translation.
+    EXPECT_NEAR((r->translation_basis.transpose() * r->translation).norm(), 0.0, 1e-12);
+    EXPECT_NEAR((r->translation_basis.transpose() * r->translation_basis - Eigen::Matrix2d::Identity()).norm(), 0.0, 1e-12);
+    // sigma is the noise put in (0.5 px on each coordinate of both points: the Sampson distance
+    // of such a pair has about 0.5 px standard deviation).
+    EXPECT_GT(r->pose_sigma_px, 0.3);
+    EXPECT_LT(r->pose_sigma_px, 0.8);
+  }
+  // 400 against 60 inliers: about 6.7x less variance.
+  EXPECT_LT(many.pose_covariance.trace(), 0.35 * few.pose_covariance.trace());
+}
+
+TEST(GeometricVerification, PoseCovarianceMatchesTheErrorsItPredicts) {
+  double nees_sum = 0.0;
+  int scenes = 0;
+  for (std::uint64_t seed = 100; seed < 140; ++seed) {
+    const SyntheticPair s = MakeSyntheticPair(seed, 150, 0, Eigen::Vector3d(-1.0, 0.2, 0.3), 0.5);
+    const GeometricVerificationResult r = VerifyWithPose(s);
+    ASSERT_TRUE(r.has_pose_covariance);
+    // R_true = exp([e_r]x) R_hat; t_true / |t_true| = normalise(t_hat + B e_t) to first order.
+    const Eigen::AngleAxisd delta(s.R * r.rotation.transpose());
+    Eigen::Matrix<double, 5, 1> e;
+    e.head<3>() = delta.angle() * delta.axis();
+    e.tail<2>() = r.translation_basis.transpose() * s.t.normalized();
+    nees_sum += e.dot(r.pose_covariance.ldlt().solve(e));
+    ++scenes;
+  }
+  const double mean_nees = nees_sum / scenes;
+  EXPECT_GT(mean_nees, 2.5);  // not overconfident by more than 2x, nor this pessimistic
+  EXPECT_LT(mean_nees, 10.0);
 }
 
 // F = K^-T [t]x R(q) K^-1 for a quaternion of any norm, built independently of SampsonResidual.

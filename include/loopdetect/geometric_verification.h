@@ -146,6 +146,17 @@ struct GeometricVerificationResult {
   // Inliers whose triangulation with the final pose lies in front of both cameras (0 when
   // !has_pose).
   int pose_num_cheiral = 0;
+  // Uncertainty of the pose for a back end (set with has_pose unless the inliers are degenerate):
+  // covariance of (d_theta, d_t) where the rotation is exp([d_theta]x) * rotation (d_theta in
+  // radians, in match-camera coordinates) and the translation direction is
+  // normalise(translation + translation_basis * d_t) (d_t: 2 tangent coordinates, about radians
+  // of direction). From the Gauss-Newton information of the robust Sampson cost, scaled by the
+  // inliers' own residual variance pose_sigma_px^2, so it shrinks with more and better inliers.
+  // Invert it for an information matrix.
+  bool has_pose_covariance = false;
+  Eigen::Matrix<double, 5, 5> pose_covariance = Eigen::Matrix<double, 5, 5>::Zero();
+  Eigen::Matrix<double, 3, 2> translation_basis = Eigen::Matrix<double, 3, 2>::Zero();
+  double pose_sigma_px = 0.0;  // RMS Huber-weighted Sampson distance of the inliers, pixels
 };
 
 class GeometricVerifier {

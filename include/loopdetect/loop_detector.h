@@ -1,9 +1,11 @@
 // The online loop detector (DLoopDetector semantics by default, with opt-in improvements).
 //
-// Thread safety: Process() and Save() must be called from one thread at a time (the SLAM
-// front end's). While Process() runs, any number of other threads may call num_frames(),
-// result(), loops() and stats(): they read a snapshot guarded by a shared mutex and never see a
-// half-written frame. Everything else (index(), features()) is for the processing thread only.
+// Thread safety: Process(), ProcessKeyframe(), AddKeyframe(), Query() and Save() must be called
+// from one thread at a time (the SLAM front end's or loop-closing thread's). While one of them
+// runs, any number of other threads may call num_frames(), result(), loops(), stats(),
+// keyframe_id() and FrameOfKeyframe(): they read a snapshot guarded by a shared mutex and never
+// see a half-written frame. Everything else (index(), features()) is for the processing thread
+// only.
 // Besides OpenCV's own thread pool (which Process(image) uses through ORB extraction), Process()
 // starts threads only with verification.num_threads != 1 (for the pose work of a verification,
 // joined before the verification returns).
@@ -14,6 +16,7 @@
 #include <optional>
 #include <shared_mutex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -47,6 +50,7 @@ enum class DetectionStatus {
   // DetectorMode::kLocalise only (match and candidate are the nearest old frame):
   kNotLocalised,            // verified, but fewer than two old views agree on where the query is
   kTooFar,                  // localised farther than max_loop_distance_m from the old frame (odometry scale)
+  kNotQueried,              // added with AddKeyframe(): in the database, never queried
 };
 const char* ToString(DetectionStatus status);  // "loop", "close_matches_only", ...
 
@@ -174,11 +178,19 @@ struct StageTimes {
   double total_ms = 0.0;
 };
 
+// The id a SLAM system gives its keyframes (any value >= 0, unique within a detector).
+using KeyframeId = std::int64_t;
+
+// Frame numbers (query, match, candidate, island_*, confirmed_frame) count the frames in the
+// order they entered the detector, from 0; query_id / match_id are the caller's keyframe ids of
+// query and match (equal to the frame numbers for frames given without an id).
 struct DetectionResult {
   DetectionStatus status = DetectionStatus::kCloseMatchesOnly;
-  FrameId query = 0;
+  FrameId query = 0;            // for Query(): the number the frame would get if it were added
+  KeyframeId query_id = -1;     // the caller's id of the query (-1 for Query(): not added)
   double timestamp_s = 0.0;
   std::int64_t match = -1;      // the matched frame when status == kLoop, else -1
+  KeyframeId match_id = -1;     // the caller's id of match (-1 when match is -1)
   std::int64_t candidate = -1;  // best candidate considered (island best / verified), -1 if none
   double score = 0.0;           // raw score of the candidate
   double expected_score = 0.0;  // score of the query against the previous frame
@@ -230,7 +242,9 @@ class LoopDetector {
   LoopDetector(LoopDetector&&) noexcept;
   LoopDetector& operator=(LoopDetector&&) noexcept;
 
-  // Extracts ORB features and processes them. Timestamps must not decrease.
+  // Extracts ORB features and processes them (query, then add). Timestamps must not decrease.
+  // The frame's keyframe id is its frame number (InvalidArgumentError when a keyframe already
+  // has that id).
   DetectionResult Process(const cv::Mat& image, double timestamp_s);
   // Processes already extracted features (e.g. from the SLAM front end, or extracted on another
   // thread: see `loopdetect run`, which extracts frame t+1 while frame t is processed).
@@ -240,15 +254,43 @@ class LoopDetector {
   DetectionResult Process(Features features, double timestamp_s, const std::optional<OdometryPose>& odometry,
                           double features_ms = 0.0);
 
+  // The embedding API for a SLAM system that adds keyframes, not every frame (see
+  // opencv_adapters.h for cv::KeyPoint + descriptor cv::Mat input). Ids are the caller's (>= 0,
+  // unique: InvalidArgumentError otherwise); results name the match by its id as well.
+  // Temporal consistency (k) and confirm_window count queried keyframes: a keyframe added without
+  // a query is not a step of either.
+  //
+  // Query, then add: exactly Process() with the caller's id.
+  DetectionResult ProcessKeyframe(KeyframeId id, Features features, double timestamp_s,
+                                  const std::optional<OdometryPose>& odometry = std::nullopt);
+  // Add without querying (e.g. keyframes of a map loaded from elsewhere, or a system that queries
+  // only some keyframes); its result is kNotQueried.
+  void AddKeyframe(KeyframeId id, Features features, double timestamp_s,
+                   const std::optional<OdometryPose>& odometry = std::nullopt);
+  // Query without adding (e.g. relocalisation of a frame that will not become a keyframe): the
+  // decision Process() would take for this frame now, with the temporal window as it is, but
+  // nothing of the detector changes (database, window, results). confirm_window does not apply:
+  // there is no next frame to confirm it, so a verified loop is kLoop. Timestamps must not be
+  // before the last added frame's. The replay cache is not used.
+  DetectionResult Query(const Features& features, double timestamp_s,
+                        const std::optional<OdometryPose>& odometry = std::nullopt) const;
+  // The frame number of keyframe `id`, -1 when no keyframe has it; the keyframe id of `frame`
+  // (std::out_of_range for an unknown frame). Readable from any thread.
+  std::int64_t FrameOfKeyframe(KeyframeId id) const;
+  KeyframeId keyframe_id(FrameId frame) const;
+
   // Readable from any thread (see the header comment).
   std::size_t num_frames() const;
   DetectionResult result(FrameId frame) const;  // std::out_of_range for an unknown frame
   std::vector<DetectionResult> loops() const;
   DetectorStats stats() const;
 
-  // Checkpoint: index, features, temporal window, results. Loading and continuing gives exactly
-  // the results of a run that never stopped. Atomic write. Load refuses a checkpoint made by
-  // another index (method, parameters or vocabulary): FormatError naming both.
+  // Checkpoint: index, features, keyframe ids, temporal window, results, and the options that
+  // made it. Loading and continuing gives exactly the results of a run that never stopped.
+  // Atomic write. Load refuses a checkpoint made by another index (method, parameters or
+  // vocabulary) or with other decision options (detector, verification, feature extraction,
+  // intrinsics; not verification.num_threads): FormatError naming the file, the fields and both
+  // values. SavedOptions() reads them back, as "key=value" lines (the YAML keys of the config).
   void Save(const std::string& path) const;
   static LoopDetector Load(const std::string& path, std::shared_ptr<const Vocabulary> vocabulary,
                            const LoopDetectorOptions& options, const FeatureExtractorOptions& feature_options = {},
@@ -257,6 +299,8 @@ class LoopDetector {
   static LoopDetector Load(const std::string& path, std::unique_ptr<PlaceIndex> index, const LoopDetectorOptions& options,
                            const FeatureExtractorOptions& feature_options = {},
                            std::optional<CameraIntrinsics> intrinsics = std::nullopt);
+
+  static std::vector<std::pair<std::string, std::string>> SavedOptions(const std::string& path);
 
   // Shares bags of words, query results and verifications with other detectors that process
   // the same frames in the same order (only the decision settings differ). Decisions are exactly

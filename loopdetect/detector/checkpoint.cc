@@ -1,13 +1,15 @@
 // LoopDetector checkpoints: everything Process() depends on, so that a run loaded from a
 // checkpoint continues exactly as if it had never stopped.
-//   magic "LDCKPT\r\n", version, index (its description, then its body), per frame (timestamp, keypoints, descriptors),
-//   the previous frame's bag of words (full precision), the temporal window, every result.
+//   magic "LDCKPT\r\n", version, the options that made it ("key=value" pairs), index (its
+//   description, then its body), per frame (timestamp, keyframe id, keypoints, descriptors,
+//   odometry), the previous frame's bag of words (full precision), the temporal window, every result.
 #include <cmath>
 #include <type_traits>
 
 #include "loopdetect/core/binary_io.h"
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/detector/loop_detector_impl.h"
+#include "loopdetect/detector/options_record.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/vocabulary_tree_index.h"
 
@@ -16,8 +18,9 @@ namespace {
 
 const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
 // 2: DetectionResult::confirmed_frame, neighbour_inlier_ratio; 3: odometry, localisation fields;
-// 4: any place index, led by its description; neighbour_inlier_ratio gone with its option
-constexpr std::uint32_t kCheckpointVersion = 4;
+// 4: any place index, led by its description; neighbour_inlier_ratio gone with its option;
+// 5: the options that made it, keyframe ids, DetectionResult::query_id / match_id
+constexpr std::uint32_t kCheckpointVersion = 5;
 
 static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
 static_assert(std::is_trivially_copyable<FeatureMatch>::value, "matches are written raw");
@@ -28,8 +31,10 @@ void GetMatrix(internal::BinaryReader* in, Eigen::Matrix3d* m) { in->GetBytes(m-
 void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
   out->Put<std::int32_t>(static_cast<std::int32_t>(r.status));
   out->Put(r.query);
+  out->Put<std::int64_t>(r.query_id);
   out->Put(r.timestamp_s);
   out->Put(r.match);
+  out->Put<std::int64_t>(r.match_id);
   out->Put(r.candidate);
   out->Put(r.score);
   out->Put(r.expected_score);
@@ -61,17 +66,23 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
   out->Put(v.pose_final_cost);
   out->Put<std::int32_t>(v.pose_iterations);
   out->Put<std::int32_t>(v.pose_num_cheiral);
+  out->Put<std::uint8_t>(v.has_pose_covariance);
+  out->PutBytes(v.pose_covariance.data(), sizeof(double) * 25);
+  out->PutBytes(v.translation_basis.data(), sizeof(double) * 6);
+  out->Put(v.pose_sigma_px);
   out->Put(r.times);
 }
 
 DetectionResult GetResult(internal::BinaryReader* in) {
   DetectionResult r;
   const auto status = in->Get<std::int32_t>();
-  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kTooFar)) in->Fail("invalid detection status");
+  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kNotQueried)) in->Fail("invalid detection status");
   r.status = static_cast<DetectionStatus>(status);
   r.query = in->Get<FrameId>();
+  r.query_id = in->Get<std::int64_t>();
   r.timestamp_s = in->Get<double>();
   r.match = in->Get<std::int64_t>();
+  r.match_id = in->Get<std::int64_t>();
   r.candidate = in->Get<std::int64_t>();
   r.score = in->Get<double>();
   r.expected_score = in->Get<double>();
@@ -105,6 +116,10 @@ DetectionResult GetResult(internal::BinaryReader* in) {
   v.pose_final_cost = in->Get<double>();
   v.pose_iterations = in->Get<std::int32_t>();
   v.pose_num_cheiral = in->Get<std::int32_t>();
+  v.has_pose_covariance = in->Get<std::uint8_t>() != 0;
+  in->GetBytes(v.pose_covariance.data(), sizeof(double) * 25);
+  in->GetBytes(v.translation_basis.data(), sizeof(double) * 6);
+  v.pose_sigma_px = in->Get<double>();
   r.times = in->Get<StageTimes>();
   return r;
 }
@@ -112,10 +127,16 @@ DetectionResult GetResult(internal::BinaryReader* in) {
 // Frame numbers in a result name earlier frames (callers index their frame lists with them), and
 // inliers name features of the two frames: anything else is a corrupt file, not a result.
 void CheckResult(const DetectionResult& r, FrameId f, const std::vector<double>& timestamps,
-                 const std::vector<Features>& frame_features, internal::BinaryReader* in) {
+                 const std::vector<Features>& frame_features, const std::vector<KeyframeId>& ids,
+                 internal::BinaryReader* in) {
   const std::string frame = "result of frame " + std::to_string(f);
   auto earlier = [&](std::int64_t v) { return v >= -1 && v < static_cast<std::int64_t>(f); };
   if (r.query != f || !(r.timestamp_s == timestamps[f])) in->Fail(frame + ": wrong frame or time");
+  if (r.query_id != ids[f] || (r.match >= 0 && r.match < static_cast<std::int64_t>(f) && r.match_id != ids[static_cast<std::size_t>(r.match)]) ||
+      (r.match < 0 && r.match_id != -1))
+    in->Fail(frame + ": keyframe ids differ from the frames'");
+  if (r.status == DetectionStatus::kNotQueried && (r.candidate != -1 || r.match != -1))
+    in->Fail(frame + ": a keyframe that was not queried names a candidate");
   // A verified match is kept by loops and by the confirmation states (confirm_window).
   const bool verified = r.status == DetectionStatus::kLoop || r.status == DetectionStatus::kPendingConfirmation ||
                         r.status == DetectionStatus::kUnconfirmed;
@@ -138,15 +159,40 @@ void CheckResult(const DetectionResult& r, FrameId f, const std::vector<double>&
   }
 }
 
+internal::OptionRecord ReadOptionRecord(internal::BinaryReader* in) {
+  const auto n = in->Get<std::uint64_t>();
+  if (n > 4096) in->Fail("implausible option count");
+  internal::OptionRecord record;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    std::string key = in->GetString();
+    std::string value = in->GetString();
+    record.emplace_back(std::move(key), std::move(value));
+  }
+  return record;
+}
+
 }  // namespace
+
+std::vector<std::pair<std::string, std::string>> LoopDetector::SavedOptions(const std::string& path) {
+  const std::string content = internal::ReadFile(path);
+  internal::BinaryReader in = internal::OpenSealedFile(content, path, kCheckpointMagic, kCheckpointVersion, "checkpoint");
+  return ReadOptionRecord(&in);
+}
 
 void LoopDetector::Save(const std::string& path) const {
   const Impl& d = *impl_;
   internal::BinaryWriter out;
+  const internal::OptionRecord record = internal::RecordOptions(d.options, d.extractor.options(), d.intrinsics);
+  out.Put<std::uint64_t>(record.size());
+  for (const auto& [key, value] : record) {
+    out.PutString(key);
+    out.PutString(value);
+  }
   d.index->Serialize(&out);
   out.Put<std::uint64_t>(d.frame_features.size());
   for (std::size_t f = 0; f < d.frame_features.size(); ++f) {
     out.Put(d.timestamps[f]);
+    out.Put<std::int64_t>(d.keyframe_ids[f]);
     out.Put<std::int32_t>(d.frame_features[f].image_width);
     out.Put<std::int32_t>(d.frame_features[f].image_height);
     out.PutVector(d.frame_features[f].keypoints);
@@ -187,6 +233,9 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
   internal::BinaryReader in = internal::OpenSealedFile(content, path, kCheckpointMagic, kCheckpointVersion, "checkpoint");
   LoopDetector detector(std::move(index), options, feature_options, intrinsics);
   Impl& d = *detector.impl_;
+  const std::string diff =
+      internal::DiffOptions(ReadOptionRecord(&in), internal::RecordOptions(d.options, d.extractor.options(), d.intrinsics));
+  if (!diff.empty()) throw FormatError(path + ": checkpoint made with other options (" + diff + ")");
   d.index->Deserialize(&in);
   const auto* tree = dynamic_cast<const VocabularyTreeIndex*>(d.index.get());
   const auto frames = in.Get<std::uint64_t>();
@@ -194,6 +243,10 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
   for (std::uint64_t f = 0; f < frames; ++f) {
     d.timestamps.push_back(in.Get<double>());
     if (f > 0 && !(d.timestamps[f] >= d.timestamps[f - 1])) in.Fail("timestamps decrease at frame " + std::to_string(f));
+    const auto id = in.Get<std::int64_t>();
+    if (id < 0 || !d.frame_of_keyframe.emplace(id, static_cast<FrameId>(f)).second)
+      in.Fail("frame " + std::to_string(f) + ": keyframe id " + std::to_string(id) + " is negative or taken");
+    d.keyframe_ids.push_back(id);
     Features features;
     features.image_width = in.Get<std::int32_t>();
     features.image_height = in.Get<std::int32_t>();
@@ -236,7 +289,7 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
   if (results != frames) in.Fail("result count differs from the frame count");
   for (std::uint64_t f = 0; f < results; ++f) {
     d.results.push_back(GetResult(&in));
-    CheckResult(d.results.back(), static_cast<FrameId>(f), d.timestamps, d.frame_features, &in);
+    CheckResult(d.results.back(), static_cast<FrameId>(f), d.timestamps, d.frame_features, d.keyframe_ids, &in);
     d.num_loops += d.results.back().status == DetectionStatus::kLoop;
   }
   d.num_postings = d.index->num_entries();

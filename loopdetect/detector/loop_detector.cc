@@ -14,6 +14,7 @@
 #include <Eigen/LU>
 
 #include "loopdetect/detector/loop_detector_impl.h"
+#include "loopdetect/detector/options_record.h"
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
@@ -63,6 +64,7 @@ const char* ToString(DetectionStatus status) {
     case DetectionStatus::kNoFeatures: return "no_features";
     case DetectionStatus::kNotLocalised: return "not_localised";
     case DetectionStatus::kTooFar: return "too_far";
+    case DetectionStatus::kNotQueried: return "not_queried";
   }
   return "unknown";
 }
@@ -107,7 +109,7 @@ void LoopDetectorOptions::Check() const {
   verification.Check();
 }
 
-void LoopDetector::Impl::Detect(const IndexedFrame& frame, const Features& features, DetectionResult* r) {
+void LoopDetector::Impl::Detect(const IndexedFrame& frame, const Features& features, TemporalWindow* window, DetectionResult* r) {
   if (features.empty()) {  // nothing to query with (it would find nothing): said as such
     r->status = DetectionStatus::kNoFeatures;
     return;
@@ -154,7 +156,7 @@ void LoopDetector::Impl::Detect(const IndexedFrame& frame, const Features& featu
   r->candidate = island->best_frame;
   r->nss = island->best_score;
   r->score = island->best_score * factor;
-  r->consistent_entries = window.Update(*island, query);
+  r->consistent_entries = window->Update(*island, query);
   if (r->consistent_entries <= options.k) return stop(DetectionStatus::kNoTemporalConsistency);
   r->times.islands_ms = internal::MillisecondsSince(start);
   start = std::chrono::steady_clock::now();
@@ -275,16 +277,6 @@ IndexedFrame LoopDetector::Impl::CachedDescribe(const Features& features) const 
   return described;
 }
 
-// Every option that can change a verification's result (num_threads cannot).
-std::string VerificationKey(const GeometricVerificationOptions& o) {
-  char buffer[512];
-  std::snprintf(buffer, sizeof(buffer), "%d|%d|%.17g|%d|%.17g|%.17g|%d|%llu|%d|%.17g|%d|%d|%.17g|%d", static_cast<int>(o.method),
-                o.max_hamming, o.ratio, o.mutual ? 1 : 0, o.ransac_threshold_px, o.ransac_confidence, o.ransac_max_iterations,
-                static_cast<unsigned long long>(o.seed), o.min_inliers, o.min_inlier_ratio, o.estimate_pose ? 1 : 0,
-                o.ceres_max_iterations, o.pose_loss_scale_px, o.pose_essential_ransacs);
-  return buffer;
-}
-
 std::uint64_t DescriptorHash(const Features& features) {
   return internal::Hash64(features.descriptors.data(), features.descriptors.size() * sizeof(Descriptor256));
 }
@@ -298,8 +290,8 @@ ReplayCacheStats GetReplayCacheStats(ReplayCache& cache) {
 void LoopDetector::UseReplayCache(std::shared_ptr<ReplayCache> cache) {
   impl_->replay = std::move(cache);
   const std::string index = "|" + impl_->index_key;
-  impl_->verification_key = VerificationKey(impl_->options.verification) + index;
-  impl_->walk_verification_key = VerificationKey(WalkVerificationOptions(impl_->options)) + index;
+  impl_->verification_key = internal::VerificationKey(impl_->options.verification) + index;
+  impl_->walk_verification_key = internal::VerificationKey(WalkVerificationOptions(impl_->options)) + index;
 }
 
 namespace internal {
@@ -346,54 +338,155 @@ DetectionResult LoopDetector::Process(Features features, double timestamp_s, dou
 
 DetectionResult LoopDetector::Process(Features features, double timestamp_s, const std::optional<OdometryPose>& odometry,
                                       double features_ms) {
-  Impl& d = *impl_;
-  if (odometry && !internal::IsValidOdometryPose(*odometry))
+  return impl_->ProcessFrame(std::nullopt, std::move(features), timestamp_s, odometry, features_ms);
+}
+
+DetectionResult LoopDetector::ProcessKeyframe(KeyframeId id, Features features, double timestamp_s,
+                                              const std::optional<OdometryPose>& odometry) {
+  return impl_->ProcessFrame(id, std::move(features), timestamp_s, odometry, 0.0);
+}
+
+void LoopDetector::Impl::CheckFrame(const Features& features, double timestamp_s,
+                                    const std::optional<OdometryPose>& pose) const {
+  if (pose && !internal::IsValidOdometryPose(*pose))
     throw InvalidArgumentError("odometry pose must be finite with a unit quaternion");
   if (features.keypoints.size() != features.descriptors.size())
     throw InvalidArgumentError("Features with " + std::to_string(features.keypoints.size()) + " keypoints and " +
                                std::to_string(features.descriptors.size()) + " descriptors");
-  if (!d.timestamps.empty() && !(timestamp_s >= d.timestamps.back()))
+  if (!timestamps.empty() && !(timestamp_s >= timestamps.back()))
     throw InvalidArgumentError("timestamp " + std::to_string(timestamp_s) + " s is before the previous frame's (" +
-                               std::to_string(d.timestamps.back()) + " s)");
+                               std::to_string(timestamps.back()) + " s)");
+}
+
+KeyframeId LoopDetector::Impl::NewKeyframeId(std::optional<KeyframeId> id) const {
+  const KeyframeId chosen = id.value_or(static_cast<KeyframeId>(index->size()));
+  if (chosen < 0) throw InvalidArgumentError("keyframe id " + std::to_string(chosen) + " is negative");
+  if (frame_of_keyframe.count(chosen))
+    throw InvalidArgumentError("keyframe id " + std::to_string(chosen) + " is already taken (frame " +
+                               std::to_string(frame_of_keyframe.at(chosen)) + ")");
+  return chosen;
+}
+
+// The most recent queried result (add-only keyframes are skipped): the one a pending
+// confirmation waits on. -1 when there is none.
+static std::int64_t LastQueried(const std::vector<DetectionResult>& results) {
+  for (std::size_t i = results.size(); i-- > 0;)
+    if (results[i].status != DetectionStatus::kNotQueried) return static_cast<std::int64_t>(i);
+  return -1;
+}
+
+DetectionResult LoopDetector::Impl::ProcessFrame(std::optional<KeyframeId> id, Features features, double timestamp_s,
+                                                 const std::optional<OdometryPose>& pose, double features_ms) {
+  CheckFrame(features, timestamp_s, pose);
+  const KeyframeId keyframe = NewKeyframeId(id);
   const auto start = std::chrono::steady_clock::now();
   // Old-pair verifications are reused across queries only while they cannot change (checkpoints
   // do not hold them: a resumed run must decide as if it had never stopped).
+  if (index->GroupsChangeWithAdds()) old_pairs.clear();
+  DetectionResult r;
+  r.query = static_cast<FrameId>(index->size());
+  r.query_id = keyframe;
+  r.timestamp_s = timestamp_s;
+  r.num_features = static_cast<int>(features.size());
+  r.times.features_ms = features_ms;
+  IndexedFrame frame = CachedDescribe(features);
+  r.times.transform_ms = internal::MillisecondsSince(start);
+  Detect(frame, features, &window, &r);
+  if (r.match >= 0) r.match_id = keyframe_ids[static_cast<std::size_t>(r.match)];
+  if (options.confirm_window > 0 && r.status == DetectionStatus::kLoop) r.status = DetectionStatus::kPendingConfirmation;
+  // The previous query's pending loop is confirmed by this frame's verified match near it.
+  std::optional<std::pair<std::size_t, DetectionStatus>> resolved;
+  const std::int64_t previous_index = LastQueried(results);
+  if (previous_index >= 0 && results[static_cast<std::size_t>(previous_index)].status == DetectionStatus::kPendingConfirmation) {
+    const DetectionResult& previous = results[static_cast<std::size_t>(previous_index)];
+    const bool confirmed = r.status == DetectionStatus::kPendingConfirmation &&
+                           std::abs(r.match - previous.match) <= options.confirm_window;
+    resolved.emplace(static_cast<std::size_t>(previous_index), confirmed ? DetectionStatus::kLoop : DetectionStatus::kUnconfirmed);
+    if (confirmed) r.confirmed_frame = static_cast<std::int64_t>(previous.query);
+  }
+  Append(std::move(frame), std::move(features), timestamp_s, pose, keyframe, r, resolved);
+  r.times.total_ms = features_ms + internal::MillisecondsSince(start);
+  {
+    std::unique_lock<std::shared_mutex> lock(results_mutex);
+    results.back().times.total_ms = r.times.total_ms;
+  }
+  return r;
+}
+
+void LoopDetector::Impl::Append(IndexedFrame frame, Features features, double timestamp_s,
+                                const std::optional<OdometryPose>& pose, KeyframeId id, const DetectionResult& r,
+                                std::optional<std::pair<std::size_t, DetectionStatus>> resolved) {
+  index->Add(frame);
+  timestamps.push_back(timestamp_s);
+  odometry.push_back(pose);
+  frame_features.push_back(std::move(features));
+  last = std::move(frame);
+  std::unique_lock<std::shared_mutex> lock(results_mutex);
+  keyframe_ids.push_back(id);
+  frame_of_keyframe.emplace(id, static_cast<FrameId>(keyframe_ids.size() - 1));
+  if (resolved) {
+    results[resolved->first].status = resolved->second;
+    num_loops += resolved->second == DetectionStatus::kLoop;
+  }
+  results.push_back(r);
+  num_loops += r.status == DetectionStatus::kLoop;
+  num_postings = index->num_entries();
+}
+
+void LoopDetector::AddKeyframe(KeyframeId id, Features features, double timestamp_s, const std::optional<OdometryPose>& pose) {
+  Impl& d = *impl_;
+  d.CheckFrame(features, timestamp_s, pose);
+  const KeyframeId keyframe = d.NewKeyframeId(id);
+  const auto start = std::chrono::steady_clock::now();
+  if (d.index->GroupsChangeWithAdds()) d.old_pairs.clear();
+  DetectionResult r;
+  r.status = DetectionStatus::kNotQueried;
+  r.query = static_cast<FrameId>(d.index->size());
+  r.query_id = keyframe;
+  r.timestamp_s = timestamp_s;
+  r.num_features = static_cast<int>(features.size());
+  IndexedFrame frame = d.CachedDescribe(features);
+  r.times.transform_ms = internal::MillisecondsSince(start);
+  r.times.total_ms = r.times.transform_ms;
+  d.Append(std::move(frame), std::move(features), timestamp_s, pose, keyframe, r, std::nullopt);
+}
+
+DetectionResult LoopDetector::Query(const Features& features, double timestamp_s, const std::optional<OdometryPose>& pose) const {
+  Impl& d = *impl_;
+  d.CheckFrame(features, timestamp_s, pose);
+  // The replay cache keys verifications by the number of the frame being processed, which a
+  // query shares with the next added frame: it is set aside for the query.
+  struct SetAside {
+    Impl& d;
+    std::shared_ptr<ReplayCache> replay;
+    explicit SetAside(Impl& impl) : d(impl), replay(std::move(impl.replay)) {}
+    ~SetAside() { d.replay = std::move(replay); }
+  } set_aside(d);
+  const auto start = std::chrono::steady_clock::now();
   if (d.index->GroupsChangeWithAdds()) d.old_pairs.clear();
   DetectionResult r;
   r.query = static_cast<FrameId>(d.index->size());
   r.timestamp_s = timestamp_s;
   r.num_features = static_cast<int>(features.size());
-  r.times.features_ms = features_ms;
-  IndexedFrame frame = d.CachedDescribe(features);
+  const IndexedFrame frame = d.index->Describe(features.descriptors);
   r.times.transform_ms = internal::MillisecondsSince(start);
-  d.Detect(frame, features, &r);
-  if (d.options.confirm_window > 0 && r.status == DetectionStatus::kLoop) r.status = DetectionStatus::kPendingConfirmation;
-  // The previous frame's pending loop is confirmed by this frame's verified match near it.
-  std::optional<DetectionStatus> previous_status;
-  if (!d.results.empty() && d.results.back().status == DetectionStatus::kPendingConfirmation) {
-    const DetectionResult& previous = d.results.back();
-    const bool confirmed = r.status == DetectionStatus::kPendingConfirmation &&
-                           std::abs(r.match - previous.match) <= d.options.confirm_window;
-    previous_status = confirmed ? DetectionStatus::kLoop : DetectionStatus::kUnconfirmed;
-    if (confirmed) r.confirmed_frame = static_cast<std::int64_t>(previous.query);
-  }
-  d.index->Add(frame);
-  d.timestamps.push_back(timestamp_s);
-  d.odometry.push_back(odometry);
-  d.frame_features.push_back(std::move(features));
-  d.last = std::move(frame);
-  r.times.total_ms = features_ms + internal::MillisecondsSince(start);
-  {
-    std::unique_lock<std::shared_mutex> lock(d.results_mutex);
-    if (previous_status) {
-      d.results.back().status = *previous_status;
-      d.num_loops += *previous_status == DetectionStatus::kLoop;
-    }
-    d.results.push_back(r);
-    d.num_loops += r.status == DetectionStatus::kLoop;
-    d.num_postings = d.index->num_entries();
-  }
+  TemporalWindow window = d.window;  // the decision sees the window; the detector keeps its own
+  d.Detect(frame, features, &window, &r);
+  if (r.match >= 0) r.match_id = d.keyframe_ids[static_cast<std::size_t>(r.match)];
+  r.times.total_ms = internal::MillisecondsSince(start);
   return r;
+}
+
+std::int64_t LoopDetector::FrameOfKeyframe(KeyframeId id) const {
+  std::shared_lock<std::shared_mutex> lock(impl_->results_mutex);
+  auto it = impl_->frame_of_keyframe.find(id);
+  return it == impl_->frame_of_keyframe.end() ? -1 : static_cast<std::int64_t>(it->second);
+}
+
+KeyframeId LoopDetector::keyframe_id(FrameId frame) const {
+  std::shared_lock<std::shared_mutex> lock(impl_->results_mutex);
+  if (frame >= impl_->keyframe_ids.size()) throw std::out_of_range("no keyframe for frame " + std::to_string(frame));
+  return impl_->keyframe_ids[frame];
 }
 
 std::size_t LoopDetector::num_frames() const {

@@ -7,6 +7,7 @@
 #include <optional>
 #include <utility>
 #include <shared_mutex>
+#include <unordered_map>
 #include <vector>
 
 #include "loopdetect/loop_detector.h"
@@ -62,7 +63,18 @@ struct LoopDetector::Impl {
     return static_cast<std::int64_t>(it - timestamps.begin()) - 1;
   }
 
-  void Detect(const IndexedFrame& frame, const Features& features, DetectionResult* r);
+  // The decision chain for a frame being queried (r->query, r->timestamp_s set), against the
+  // database as it is; `window` is the temporal window it updates.
+  void Detect(const IndexedFrame& frame, const Features& features, TemporalWindow* window, DetectionResult* r);
+  // Checks a frame about to be added or queried (odometry, features, timestamp order).
+  void CheckFrame(const Features& features, double timestamp_s, const std::optional<OdometryPose>& odometry) const;
+  // Appends a described frame (index, features, time, odometry, keyframe id, result).
+  void Append(IndexedFrame frame, Features features, double timestamp_s, const std::optional<OdometryPose>& odometry,
+              KeyframeId id, const DetectionResult& r, std::optional<std::pair<std::size_t, DetectionStatus>> resolved);
+  // The id a new frame gets (its number when `id` is empty); InvalidArgumentError when taken.
+  KeyframeId NewKeyframeId(std::optional<KeyframeId> id) const;
+  DetectionResult ProcessFrame(std::optional<KeyframeId> id, Features features, double timestamp_s,
+                               const std::optional<OdometryPose>& odometry, double features_ms);
   void VerifyIsland(const Island& island, const IndexedFrame& frame, const Features& features, double factor, DetectionResult* r);
 
   // Verification of the frame being processed against an earlier one, through the replay cache
@@ -100,6 +112,8 @@ struct LoopDetector::Impl {
   std::vector<Features> frame_features;
   std::vector<double> timestamps;
   std::vector<std::optional<OdometryPose>> odometry;  // per frame, as given to Process
+  std::vector<KeyframeId> keyframe_ids;              // per frame, the caller's id
+  std::unordered_map<KeyframeId, FrameId> frame_of_keyframe;
   IndexedFrame last;  // the previous frame as described (DLoopDetector's normalisation)
   // VerifyOldPair's memo (a cache of a deterministic function: not part of the checkpoint).
   mutable std::map<std::pair<FrameId, FrameId>, GeometricVerificationResult> old_pairs;

@@ -42,8 +42,6 @@ class ReplayCache {
   std::size_t misses = 0;
 };
 
-// All fields of the options that change a verification's result, as text.
-std::string VerificationKey(const GeometricVerificationOptions& o);
 std::uint64_t DescriptorHash(const Features& features);
 
 }  // namespace loopdetect

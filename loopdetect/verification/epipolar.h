@@ -101,4 +101,19 @@ PoseRefinementSummary RefinePose(const CameraIntrinsics& K, const std::vector<Ei
                                  const std::vector<Eigen::Vector2d>& points2, const PoseRefinementOptions& options,
                                  RelativePose* pose);
 
+// Uncertainty of a refined pose from the Gauss-Newton information of the same robust Sampson
+// cost: covariance = sigma^2 (J^T W J)^-1 in the tangent space of the pose, with W the Huber
+// weights (min(1, loss_scale / |r|)) and sigma^2 = sum w r^2 / (n - 5) the residual variance the
+// inliers show (pixels^2). Parameters: rotation vector d_theta (R = exp([d_theta]x) R_hat,
+// radians) then the translation direction t = normalise(t_hat + basis * d_t). False (outputs
+// unchanged) with fewer than 6 points or a singular information matrix.
+struct PoseCovariance {
+  Eigen::Matrix<double, 5, 5> covariance = Eigen::Matrix<double, 5, 5>::Zero();
+  Eigen::Matrix<double, 3, 2> translation_basis = Eigen::Matrix<double, 3, 2>::Zero();
+  double sigma_px = 0.0;
+};
+bool EstimatePoseCovariance(const CameraIntrinsics& K, const std::vector<Eigen::Vector2d>& points1,
+                            const std::vector<Eigen::Vector2d>& points2, double loss_scale_px, const RelativePose& pose,
+                            PoseCovariance* out);
+
 }  // namespace loopdetect::internal

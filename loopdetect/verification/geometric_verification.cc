@@ -180,6 +180,13 @@ GeometricVerificationResult GeometricVerifier::Verify(const Features& query, con
   result.pose_final_cost = summary.final_cost;
   result.pose_iterations = summary.iterations;
   result.pose_num_cheiral = pose.num_cheiral;
+  internal::PoseCovariance covariance;
+  if (internal::EstimatePoseCovariance(*intrinsics, inliers1, inliers2, options_.pose_loss_scale_px, pose, &covariance)) {
+    result.has_pose_covariance = true;
+    result.pose_covariance = covariance.covariance;
+    result.translation_basis = covariance.translation_basis;
+    result.pose_sigma_px = covariance.sigma_px;
+  }
   return result;
 }
 

@@ -1,6 +1,7 @@
 // Ceres refinement of a relative pose on SO(3) x S^2 with a robust Sampson epipolar cost.
 #include <cmath>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -133,6 +134,52 @@ PoseRefinementSummary RefinePose(const CameraIntrinsics& K, const std::vector<Ei
   pose->rotation = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r);
   pose->translation = Eigen::Vector3d(translation[0], translation[1], translation[2]).normalized();
   return summary;
+}
+
+bool EstimatePoseCovariance(const CameraIntrinsics& K, const std::vector<Eigen::Vector2d>& points1,
+                            const std::vector<Eigen::Vector2d>& points2, double loss_scale_px, const RelativePose& pose,
+                            PoseCovariance* out) {
+  const std::size_t n = points1.size();
+  if (n < 6) return false;
+  const Eigen::Quaterniond q0(pose.rotation);
+  const double q[4] = {q0.w(), q0.x(), q0.y(), q0.z()};
+  const Eigen::Vector3d t = pose.translation.normalized();
+  // An orthonormal basis of the plane orthogonal to t.
+  const Eigen::Vector3d helper = std::abs(t.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d b1 = t.cross(helper).normalized();
+  const Eigen::Vector3d b2 = t.cross(b1);
+  // dq / d_theta at 0 for q' = quat(d_theta) * q (left perturbation, half angle).
+  Eigen::Matrix<double, 4, 3> dq;
+  dq << -q[1], -q[2], -q[3],  //
+      q[0], q[3], -q[2],      //
+      -q[3], q[0], q[1],      //
+      q[2], -q[1], q[0];
+  dq *= 0.5;
+  Eigen::Matrix<double, 5, 5> information = Eigen::Matrix<double, 5, 5>::Zero();
+  double weighted_sq = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double dr_dq[4], dr_dt[3];
+    const double r = SampsonResidual(SampsonPoint(K, points1[i], points2[i]), q, t.data(), dr_dq, dr_dt);
+    if (!std::isfinite(r)) return false;
+    const double w = std::abs(r) <= loss_scale_px ? 1.0 : loss_scale_px / std::abs(r);
+    Eigen::Matrix<double, 1, 5> j;
+    j.head<3>() = Eigen::Map<const Eigen::Matrix<double, 1, 4>>(dr_dq) * dq;
+    const Eigen::Map<const Eigen::Matrix<double, 1, 3>> gt(dr_dt);
+    j(3) = gt.dot(b1.transpose());
+    j(4) = gt.dot(b2.transpose());
+    information += w * j.transpose() * j;
+    weighted_sq += w * r * r;
+  }
+  Eigen::LDLT<Eigen::Matrix<double, 5, 5>> ldlt(information);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || ldlt.vectorD().minCoeff() <= 1e-12 * ldlt.vectorD().maxCoeff())
+    return false;
+  const double variance = weighted_sq / static_cast<double>(n - 5);
+  out->sigma_px = std::sqrt(variance);
+  out->covariance = variance * ldlt.solve(Eigen::Matrix<double, 5, 5>::Identity());
+  out->covariance = 0.5 * (out->covariance + out->covariance.transpose()).eval();
+  out->translation_basis.col(0) = b1;
+  out->translation_basis.col(1) = b2;
+  return true;
 }
 
 }  // namespace loopdetect::internal

@@ -1,0 +1,2 @@
+add_executable(minimal minimal.cc)
+target_link_libraries(minimal PRIVATE loopdetect::core)
