@@ -11,6 +11,7 @@ endif()
 
 option(LOOPDETECT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LOOPDETECT_BUILD_TOOLS "Build the loopdetect command-line tool" ON)
+option(LOOPDETECT_BUILD_EXAMPLES "Build the example programs of examples/" ON)
 option(LOOPDETECT_NATIVE "Compile for the host CPU (-march=native)" OFF)
 # Reliability builds (tools/sanitize.sh, tools/fuzz.sh): every target, the library included, is
 # instrumented. address = AddressSanitizer + UndefinedBehaviorSanitizer (any UB aborts), thread =
@@ -57,23 +58,41 @@ include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-mpopcnt LOOPDETECT_HAS_MPOPCNT)
 
 # Library: one folder per pipeline stage under loopdetect/, public headers in include/loopdetect/.
-file(GLOB_RECURSE LOOPDETECT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/loopdetect/*.cc)
-add_library(loopdetect ${LOOPDETECT_SOURCES})
-add_library(loopdetect::loopdetect ALIAS loopdetect)
-target_include_directories(loopdetect
-  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
-  PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(loopdetect
+# Two parts: loopdetect::core, what a SLAM system embeds (features, vocabulary, place indexes,
+# detector, verification), and loopdetect::eval (dataset readers, config files, ground truth and
+# metrics), which needs the core; loopdetect::loopdetect is both (the CLI and the tests link it).
+set(LOOPDETECT_CORE_MODULES core database detector features index verification vocabulary)
+set(LOOPDETECT_CORE_SOURCES "")
+foreach(module ${LOOPDETECT_CORE_MODULES})
+  file(GLOB_RECURSE module_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/loopdetect/${module}/*.cc)
+  list(APPEND LOOPDETECT_CORE_SOURCES ${module_sources})
+endforeach()
+file(GLOB_RECURSE LOOPDETECT_EVAL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/loopdetect/*.cc)
+list(REMOVE_ITEM LOOPDETECT_EVAL_SOURCES ${LOOPDETECT_CORE_SOURCES})
+add_library(loopdetect_core ${LOOPDETECT_CORE_SOURCES})
+add_library(loopdetect_eval ${LOOPDETECT_EVAL_SOURCES})
+target_link_libraries(loopdetect_core
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
   PRIVATE Ceres::ceres yaml-cpp Threads::Threads ZLIB::ZLIB)
-target_include_directories(loopdetect SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_compile_options(loopdetect PRIVATE ${LOOPDETECT_WARNINGS})
-if(LOOPDETECT_HAS_MPOPCNT)
-  target_compile_options(loopdetect PRIVATE -mpopcnt)
-endif()
-if(LOOPDETECT_NATIVE)
-  target_compile_options(loopdetect PRIVATE -march=native)
-endif()
+target_link_libraries(loopdetect_eval PUBLIC loopdetect_core PRIVATE Ceres::ceres yaml-cpp Threads::Threads ZLIB::ZLIB)
+foreach(part core eval)
+  add_library(loopdetect::${part} ALIAS loopdetect_${part})
+  set_target_properties(loopdetect_${part} PROPERTIES EXPORT_NAME ${part})
+  target_include_directories(loopdetect_${part}
+    PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
+    PRIVATE ${PROJECT_SOURCE_DIR})
+  target_include_directories(loopdetect_${part} SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+  target_compile_options(loopdetect_${part} PRIVATE ${LOOPDETECT_WARNINGS})
+  if(LOOPDETECT_HAS_MPOPCNT)
+    target_compile_options(loopdetect_${part} PRIVATE -mpopcnt)
+  endif()
+  if(LOOPDETECT_NATIVE)
+    target_compile_options(loopdetect_${part} PRIVATE -march=native)
+  endif()
+endforeach()
+add_library(loopdetect INTERFACE)
+target_link_libraries(loopdetect INTERFACE loopdetect_core loopdetect_eval)
+add_library(loopdetect::loopdetect ALIAS loopdetect)
 
 if(LOOPDETECT_BUILD_TOOLS)
   find_package(CLI11 REQUIRED)
@@ -125,7 +144,16 @@ if(LOOPDETECT_BUILD_TESTS)
     add_test(NAME InstalledPackageWorksWithFindPackage
       COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
         -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test -P ${PROJECT_SOURCE_DIR}/test/consumer/run_consumer_test.cmake)
+    # The example programs as a user builds them (find_package), run on the shipped demo.
+    add_test(NAME ExamplesBuildAgainstTheInstalledPackageAndFindLoops
+      COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+        -DWORK_DIR=${PROJECT_BINARY_DIR}/examples_test -P ${PROJECT_SOURCE_DIR}/examples/run_examples_test.cmake)
+    set_tests_properties(ExamplesBuildAgainstTheInstalledPackageAndFindLoops PROPERTIES TIMEOUT 900)
   endif()
+endif()
+
+if(LOOPDETECT_BUILD_EXAMPLES)
+  add_subdirectory(examples)
 endif()
 
 if(LOOPDETECT_FUZZ)
@@ -153,7 +181,7 @@ endif()
 # Installation + exported package so that find_package(loopdetect) works for a SLAM project.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(TARGETS loopdetect EXPORT loopdetectTargets
+install(TARGETS loopdetect_core loopdetect_eval loopdetect EXPORT loopdetectTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/loopdetect DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,6 +1,6 @@
 // Measurement behind HbstOptions' defaults (not part of the build; not a test). Build by hand
 // after building the library:
-//   g++ -O2 -std=c++17 -mpopcnt -Iinclude -I. tools/bench/hbst_measure.cc build/libloopdetect.a \
+//   g++ -O2 -std=c++17 -mpopcnt -Iinclude -I. tools/bench/hbst_measure.cc build/libloopdetect_eval.a build/libloopdetect_core.a \
 //     $(pkg-config --libs opencv4) -lpthread -o build/hbst_measure
 // extract <out.bin> <frames> <seed> <image>...: ORB (FeatureExtractor defaults, 1000 features) of
 //   `frames` random similarity warps (rotation +-15 deg, scale 0.8..1.25, shift +-40 px, gain
