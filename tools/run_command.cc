@@ -30,6 +30,7 @@
 #include "tools/feature_cache.h"
 #include "tools/feature_pipeline.h"
 #include "tools/progress_bar.h"
+#include "tools/run_command.h"
 #include "tools/report.h"
 #include "tools/run_outputs.h"
 #include "tools/run_setup.h"
@@ -39,10 +40,7 @@ namespace {
 
 struct RunArgs {
   CommonRunArguments common;
-  std::string out;
-  std::string cache;
-  int checkpoint_every = 0;
-  bool resume = false;
+  RunRequest request;  // all but config and overrides (from `common`)
 };
 
 // Creates the output folder and checks that files can be created in it, before any work: a run
@@ -120,8 +118,10 @@ void SaveCheckpoint(const std::string& out, const std::string& config_yaml, cons
   WritePerFrameOutputs(out, dataset, results);
 }
 
-int RunDetector(const RunArgs& args) {
-  const RunConfig config = LoadRunConfig(args.common.config, CommonOverrides(args.common));
+}  // namespace
+
+RunResult RunSequence(const RunRequest& args, std::ostream* summary) {
+  const RunConfig config = LoadRunConfig(args.config, args.overrides);
   PrepareOutputFolder(args.out);
   const std::string checkpoint = args.out + "/checkpoint.ldck";
   const std::string config_yaml = ConfigToYaml(config);
@@ -210,7 +210,17 @@ int RunDetector(const RunArgs& args) {
 
   RunOutputs outputs = WriteRunOutputs(args.out, config, dataset, results);
   WriteRunReport(args.out, config, outputs, results.size(), wall_s);
-  PrintRunSummary(std::cout, config, dataset, results, outputs, wall_s);
+  if (summary) PrintRunSummary(*summary, config, dataset, results, outputs, wall_s);
+  return {config, std::move(results), std::move(outputs), wall_s};
+}
+
+namespace {
+
+int RunDetector(const RunArgs& args) {
+  RunRequest request = args.request;
+  request.config = args.common.config;
+  request.overrides = CommonOverrides(args.common);
+  RunSequence(request, &std::cout);
   return kExitOk;
 }
 
@@ -224,12 +234,12 @@ void AddRunCommand(CLI::App& app, Action* action) {
   help.sequence = "Overrides dataset.sequence (KITTI)";
   help.set = "Overrides any key: --set detector.alpha=0.4 (repeatable)";
   AddCommonRunOptions(*run, &args->common, help);
-  run->add_option("--out", args->out, "Output folder")->required();
-  run->add_option("--cache", args->cache, "Cache folder for features and in-sequence vocabularies (reused across runs)");
-  run->add_option("--checkpoint-every", args->checkpoint_every,
+  run->add_option("--out", args->request.out, "Output folder")->required();
+  run->add_option("--cache", args->request.cache, "Cache folder for features and in-sequence vocabularies (reused across runs)");
+  run->add_option("--checkpoint-every", args->request.checkpoint_every,
                   "Every N frames save the detector to OUT/checkpoint.ldck and the partial loops.csv (atomically)")
       ->check(CLI::PositiveNumber);
-  run->add_flag("--resume", args->resume,
+  run->add_flag("--resume", args->request.resume,
                 "Continue an interrupted run from OUT/checkpoint.ldck (same configuration; loops.csv as if never stopped)");
   run->callback([action, args] { *action = [args] { return RunDetector(*args); }; });
 }

@@ -35,21 +35,12 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
         << FormatNumber("%.6g", r.expected_score) << ',' << DatasetIndex(dataset, r.island_first) << ','
         << DatasetIndex(dataset, r.island_last) << ',' << r.consistent_entries << ',' << r.verification.num_matches << ','
         << r.num_features << ',' << FormatNumber("%.2f", r.inlier_flow_px) << ',';
-    // Direction of the match camera's centre in the query camera's frame (unit, monocular).
     const GeometricVerificationResult& v = r.verification;
-    const Eigen::Vector3d c = v.has_pose ? Eigen::Vector3d(-(v.rotation.transpose() * v.translation)) : Eigen::Vector3d::Zero();
-    const double cos_angle = std::clamp((v.rotation.trace() - 1.0) / 2.0, -1.0, 1.0);
+    const PoseColumns pose = LoopPoseColumns(v);
+    const Eigen::Vector3d& c = pose.match_center;
+    const Eigen::Vector4d& q = pose.quaternion;
     csv << (v.has_pose ? 1 : 0) << ',' << FormatNumber("%.4f", c.x()) << ',' << FormatNumber("%.4f", c.y()) << ','
-        << FormatNumber("%.4f", c.z()) << ','
-        << FormatNumber("%.2f", v.has_pose ? std::acos(cos_angle) * 180.0 / 3.14159265358979323846 : 0.0) << ',';
-    // R itself (with match_center: t = -R c), so that the pose errors can be recomputed from
-    // this file and the poses; w >= 0 picks one of the two quaternions of R.
-    Eigen::Vector4d q = Eigen::Vector4d::Zero();
-    if (v.has_pose) {
-      const Eigen::Quaterniond rq = Eigen::Quaterniond(v.rotation).normalized();
-      q << rq.w(), rq.x(), rq.y(), rq.z();
-      if (q[0] < 0) q = -q;
-    }
+        << FormatNumber("%.4f", c.z()) << ',' << FormatNumber("%.2f", pose.rotation_deg) << ',';
     csv << FormatNumber("%.6f", q[0]) << ',' << FormatNumber("%.6f", q[1]) << ',' << FormatNumber("%.6f", q[2]) << ','
         << FormatNumber("%.6f", q[3]) << ',' << r.localisation_views << ',' << FormatNumber("%.3f", r.loop_distance) << ','
         << FormatNumber("%.3f", r.path_offset) << '\n';
@@ -110,6 +101,21 @@ std::string TimingJson(const std::vector<StageSummary>& stages, std::size_t fram
 }
 
 }  // namespace
+
+PoseColumns LoopPoseColumns(const GeometricVerificationResult& v) {
+  PoseColumns pose;
+  if (!v.has_pose) return pose;
+  // Direction of the match camera's centre in the query camera's frame (unit, monocular).
+  pose.match_center = -(v.rotation.transpose() * v.translation);
+  const double cos_angle = std::clamp((v.rotation.trace() - 1.0) / 2.0, -1.0, 1.0);
+  pose.rotation_deg = std::acos(cos_angle) * 180.0 / 3.14159265358979323846;
+  // R itself (with match_center: t = -R c), so that the pose errors can be recomputed from
+  // loops.csv and the poses; w >= 0 picks one of the two quaternions of R.
+  const Eigen::Quaterniond rq = Eigen::Quaterniond(v.rotation).normalized();
+  pose.quaternion << rq.w(), rq.x(), rq.y(), rq.z();
+  if (pose.quaternion[0] < 0) pose.quaternion = -pose.quaternion;
+  return pose;
+}
 
 void RecordResult(const LoopDetector& detector, DetectionResult result, std::vector<DetectionResult>* results) {
   results->push_back(std::move(result));

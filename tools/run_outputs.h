@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "loopdetect/config.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/loop_detector.h"
@@ -20,6 +22,15 @@ struct StageSummary {
   double p95_ms = 0.0;
   double mean_ms = 0.0;
 };
+
+// The pose columns of a loops.csv row (all 0 without a pose), as loops.csv and the Python
+// module's results give them.
+struct PoseColumns {
+  Eigen::Vector3d match_center = Eigen::Vector3d::Zero();  // direction of the match camera's centre in the query camera's frame (unit)
+  double rotation_deg = 0.0;                                // angle of R, degrees
+  Eigen::Vector4d quaternion = Eigen::Vector4d::Zero();     // R as w, x, y, z with w >= 0
+};
+PoseColumns LoopPoseColumns(const GeometricVerificationResult& verification);
 
 struct RunOutputs {
   std::optional<DetectionMetrics> metrics;  // when ground truth exists

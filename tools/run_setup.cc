@@ -51,14 +51,6 @@ std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const
 
 }  // namespace
 
-void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name) {
-  const int levels_up = config.detector.direct_index_levels_up;
-  if (levels_up < vocabulary.levels()) return;
-  throw ConfigError(vocabulary_name, {"detector.direct_index_levels_up: " + std::to_string(levels_up) +
-                                          " levels up does not fit this vocabulary of " + std::to_string(vocabulary.levels()) +
-                                          " levels (must be 0.." + std::to_string(vocabulary.levels() - 1) + ")"});
-}
-
 std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
                                                 const std::string& feature_key, const std::vector<Features>* cached) {
   if (config.index.method != IndexMethod::kVocabularyTree) {
@@ -67,11 +59,7 @@ std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const D
                 << ToString(config.index.method) << "\n";
     return nullptr;
   }
-  if (!config.vocabulary.file.empty()) {
-    auto vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(config.vocabulary.file));
-    CheckDirectIndexLevel(config, *vocabulary, config.vocabulary.file);
-    return vocabulary;
-  }
+  if (!config.vocabulary.file.empty()) return LoadConfigVocabulary(config);
   std::string cache_path;
   if (!cache_dir.empty()) {
     const std::string training = feature_key + GetConfigValue(config, "vocabulary.k") + GetConfigValue(config, "vocabulary.levels") +
@@ -99,10 +87,6 @@ void SaveTrainedVocabulary(const RunConfig& config, const std::shared_ptr<const 
   if (!config.vocabulary.file.empty() || !vocabulary) return;
   vocabulary->Save(out_dir + "/vocabulary.ldv");
   std::cerr << "vocabulary: saved to " << out_dir << "/vocabulary.ldv\n";
-}
-
-std::unique_ptr<PlaceIndex> MakeRunIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary) {
-  return MakePlaceIndex(config.index, vocabulary, config.detector.direct_index_levels_up);
 }
 
 }  // namespace loopdetect::cli

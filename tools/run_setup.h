@@ -19,17 +19,17 @@ namespace loopdetect::cli {
 std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
                                                 const std::string& feature_key, const std::vector<Features>* cached);
 
-// ConfigError "<vocabulary_name>: ... detector.direct_index_levels_up ..." when the vocabulary has
-// no level that many levels above its leaves (the database would refuse it without naming the key
-// or the file).
-void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name);
+// CheckDirectIndexLevel, LoadConfigVocabulary and MakeConfigIndex (the file-only part) are in the
+// library's config module (loopdetect/config.h): the Python module builds its detector with them.
 
 // Saves a vocabulary trained on the sequence (vocabulary.file empty) as OUT/vocabulary.ldv; does
 // nothing for a vocabulary file. Called with the first output of a run, so that a run that fails
 // earlier leaves the files of an earlier run in OUT as they were.
 void SaveTrainedVocabulary(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary, const std::string& out_dir);
 
-// A new, empty index of config.index (the vocabulary tree on `vocabulary`).
-std::unique_ptr<PlaceIndex> MakeRunIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary);
+// A new, empty index of config.index (the vocabulary tree on `vocabulary`): MakeConfigIndex.
+inline std::unique_ptr<PlaceIndex> MakeRunIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary) {
+  return MakeConfigIndex(config, vocabulary);
+}
 
 }  // namespace loopdetect::cli

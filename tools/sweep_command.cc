@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <optional>
 #include <sstream>
@@ -28,6 +29,7 @@
 #include "tools/report.h"
 #include "tools/run_outputs.h"
 #include "tools/run_setup.h"
+#include "tools/sweep_command.h"
 #include "tools/text_format.h"
 
 namespace loopdetect::cli {
@@ -35,23 +37,36 @@ namespace {
 
 struct SweepArgs {
   CommonRunArguments common;
-  std::vector<std::string> params;
-  std::string cache;
-  std::string out;
-  int threads = 0;
+  SweepRequest request;  // all but config and overrides (from `common`)
 };
 
-struct Param {
-  std::string key;
-  std::vector<std::string> values;
-};
+// What BuildGroundTruth reads of a setting (the dataset aside) is the same in both.
+bool SameGroundTruthInputs(const RunConfig& a, const RunConfig& b) {
+  static_assert(sizeof(GroundTruthOptions) == 3 * sizeof(double), "compare every GroundTruthOptions field");
+  return a.ground_truth_pairs == b.ground_truth_pairs && a.ground_truth.radius_m == b.ground_truth.radius_m &&
+         a.ground_truth.min_gap_s == b.ground_truth.min_gap_s && a.ground_truth.min_travel_m == b.ground_truth.min_travel_m;
+}
 
-// "key=a:b:step" (inclusive numeric range) or "key=v1,v2,...".
-Param ParseParam(const std::string& text) {
+std::string Json(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) out += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+  return out + "\"";
+}
+
+Dataset OpenSweepDataset(const RunConfig& base) {
+  Dataset dataset = Dataset::Open(base.dataset);
+  for (const std::string& w : dataset.warnings()) std::cerr << "warning: " << w << "\n";
+  if (dataset.size() == 0) throw IoError(base.dataset.root + ": the dataset has no frames");
+  return dataset;
+}
+
+}  // namespace
+
+SweepParam ParseSweepParam(const std::string& text) {
   const auto eq = text.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == text.size())
     throw InvalidArgumentError("--param " + text + ": expected key=start:stop:step or key=v1,v2,...");
-  Param p{text.substr(0, eq), {}};
+  SweepParam p{text.substr(0, eq), {}};
   const std::string spec = text.substr(eq + 1);
   const std::string section = p.key.substr(0, p.key.find('.'));
   if (section != "detector" && section != "verification" && section != "ground_truth")
@@ -74,10 +89,9 @@ Param ParseParam(const std::string& text) {
   return p;
 }
 
-// Cartesian product of the parameters' values, the first parameter varying slowest.
-std::vector<std::vector<std::string>> Grid(const std::vector<Param>& params) {
+std::vector<std::vector<std::string>> SweepGrid(const std::vector<SweepParam>& params) {
   std::vector<std::vector<std::string>> grid = {{}};
-  for (const Param& p : params) {
+  for (const SweepParam& p : params) {
     std::vector<std::vector<std::string>> next;
     for (const auto& row : grid)
       for (const std::string& v : p.values) {
@@ -89,25 +103,69 @@ std::vector<std::vector<std::string>> Grid(const std::vector<Param>& params) {
   return grid;
 }
 
-// What BuildGroundTruth reads of a setting (the dataset aside) is the same in both.
-bool SameGroundTruthInputs(const RunConfig& a, const RunConfig& b) {
-  static_assert(sizeof(GroundTruthOptions) == 3 * sizeof(double), "compare every GroundTruthOptions field");
-  return a.ground_truth_pairs == b.ground_truth_pairs && a.ground_truth.radius_m == b.ground_truth.radius_m &&
-         a.ground_truth.min_gap_s == b.ground_truth.min_gap_s && a.ground_truth.min_travel_m == b.ground_truth.min_travel_m;
+SweepSequence::SweepSequence(const RunConfig& base, const std::string& cache_dir)
+    : base_(base), dataset_(OpenSweepDataset(base)), replay_(MakeReplayCache()) {
+  const std::string feature_key = FeatureCacheKey(dataset_, base_.features);
+  std::optional<std::vector<Features>> features;
+  if (!cache_dir.empty()) features = LoadCachedFeatures(cache_dir, feature_key, dataset_.size());
+  if (!features) {
+    features.emplace();
+    FeaturePipeline pipeline(dataset_, base_.features, base_.pipelined);
+    ProgressBar bar("features", dataset_.size());
+    for (std::size_t i = 0; i < dataset_.size(); ++i) {
+      features->push_back(pipeline.Next(i).features);
+      bar.Update(i + 1);
+    }
+    bar.Finish();
+    if (!cache_dir.empty()) SaveCachedFeatures(cache_dir, feature_key, *features);
+  }
+  features_ = std::move(*features);
+  vocabulary_ = RunVocabulary(base_, dataset_, cache_dir, feature_key, &features_);
 }
 
-std::string Json(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) out += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
-  return out + "\"";
+void SweepSequence::CheckSetting(const RunConfig& c) const {
+  if (c.index.method != base_.index.method) throw InvalidArgumentError("sweep: index.method cannot be swept (one sweep per method)");
+  if (vocabulary_)
+    CheckDirectIndexLevel(c, *vocabulary_, base_.vocabulary.file.empty() ? "the vocabulary trained on the sequence" : base_.vocabulary.file);
 }
 
-int RunSweep(const SweepArgs& args) {
-  std::vector<Param> params;
-  for (const std::string& text : args.params) params.push_back(ParseParam(text));
+std::vector<DetectionResult> SweepSequence::Replay(const RunConfig& c, int parallel_settings,
+                                                   const std::function<void()>& frame_done) const {
+  LoopDetectorOptions options = c.detector;
+  // Settings side by side share the cores with the threads inside their verifications: each
+  // gets at most its share (the result is the same for any thread count).
+  if (parallel_settings > 1)
+    options.verification.num_threads = std::max(1, std::min(internal::ResolveThreads(options.verification.num_threads),
+                                                            internal::ResolveThreads(0) / parallel_settings));
+  LoopDetector detector(MakeRunIndex(c, vocabulary_), options, c.features, dataset_.intrinsics());
+  detector.UseReplayCache(replay_);
+  std::vector<DetectionResult> results;
+  results.reserve(dataset_.size());
+  for (std::size_t i = 0; i < dataset_.size(); ++i) {
+    RecordResult(detector, detector.Process(features_[i], dataset_.frame(i).timestamp_s, FrameOdometry(dataset_.frame(i))), &results);
+    if (frame_done) frame_done();
+  }
+  return results;
+}
+
+DetectionMetrics SweepSequence::Evaluate(const RunConfig& setting, std::string* ground_truth_source) const {
+  CheckSetting(setting);
+  std::string source;
+  const auto truth = BuildGroundTruth(setting, dataset_, &source);
+  if (!truth) throw IoError(base_.dataset.root + ": sweep needs ground truth (poses or ground_truth.pairs_file)");
+  if (ground_truth_source) *ground_truth_source = source;
+  const std::vector<DetectionResult> results = Replay(setting);
+  return loopdetect::Evaluate(DetectedPairs(results), static_cast<int>(results.size()), *truth);
+}
+
+SweepResult RunSweepJob(const SweepRequest& args, std::ostream* out) {
+  SweepResult result;
+  std::vector<SweepParam>& params = result.params;
+  for (const std::string& text : args.params) params.push_back(ParseSweepParam(text));
   if (params.empty()) throw InvalidArgumentError("sweep needs at least one --param");
-  const RunConfig base = LoadRunConfig(args.common.config, CommonOverrides(args.common));
-  const auto grid = Grid(params);
+  const RunConfig base = LoadRunConfig(args.config, args.overrides);
+  result.grid = SweepGrid(params);
+  const auto& grid = result.grid;
   // Every setting is checked before any work starts.
   std::vector<RunConfig> configs;
   for (const auto& values : grid) {
@@ -116,32 +174,13 @@ int RunSweep(const SweepArgs& args) {
     CheckRunConfig(c, "--param " + params[0].key);
     configs.push_back(c);
   }
-  std::filesystem::create_directories(args.out);
+  if (!args.out.empty()) std::filesystem::create_directories(args.out);
   const auto start = internal::SteadyClock::now();
 
-  const Dataset dataset = Dataset::Open(base.dataset);
-  for (const std::string& w : dataset.warnings()) std::cerr << "warning: " << w << "\n";
-  if (dataset.size() == 0) throw IoError(base.dataset.root + ": the dataset has no frames");
-  const std::string feature_key = FeatureCacheKey(dataset, base.features);
-  std::optional<std::vector<Features>> features;
-  if (!args.cache.empty()) features = LoadCachedFeatures(args.cache, feature_key, dataset.size());
-  if (!features) {
-    features.emplace();
-    FeaturePipeline pipeline(dataset, base.features, base.pipelined);
-    ProgressBar bar("features", dataset.size());
-    for (std::size_t i = 0; i < dataset.size(); ++i) {
-      features->push_back(pipeline.Next(i).features);
-      bar.Update(i + 1);
-    }
-    bar.Finish();
-    if (!args.cache.empty()) SaveCachedFeatures(args.cache, feature_key, *features);
-  }
-  const auto vocabulary = RunVocabulary(base, dataset, args.cache, feature_key, &*features);
-  for (const RunConfig& c : configs) {
-    if (c.index.method != base.index.method) throw InvalidArgumentError("sweep: index.method cannot be swept (one sweep per method)");
-    if (vocabulary)
-      CheckDirectIndexLevel(c, *vocabulary, base.vocabulary.file.empty() ? "the vocabulary trained on the sequence" : base.vocabulary.file);
-  }
+  const SweepSequence sequence(base, args.cache);
+  const Dataset& dataset = sequence.dataset();
+  const auto& vocabulary = sequence.vocabulary();
+  for (const RunConfig& c : configs) sequence.CheckSetting(c);
 
   // Every setting's ground truth, before the detector runs: built once for the settings that
   // share its inputs (all of them unless a ground_truth.* key is swept) and kept for the scoring.
@@ -162,7 +201,6 @@ int RunSweep(const SweepArgs& args) {
     truths.push_back(std::move(g));
     truth_sources.push_back(source);
   }
-  const auto replay = MakeReplayCache();
   // Settings run on all cores, sharing the replay cache; each setting's result depends only on
   // its own configuration, so the thread count changes the time, never the output.
   std::vector<std::vector<DetectionResult>> results(configs.size());
@@ -172,23 +210,11 @@ int RunSweep(const SweepArgs& args) {
   const int parallel_settings = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(setting_threads), configs.size()));
   internal::ParallelForChunks(configs.size(), setting_threads, 1, [&](std::size_t begin, std::size_t end) {
     for (std::size_t s = begin; s < end; ++s) {
-      const RunConfig& c = configs[s];
-      LoopDetectorOptions options = c.detector;
-      // Settings side by side share the cores with the threads inside their verifications: each
-      // gets at most its share (the result is the same for any thread count).
-      if (parallel_settings > 1)
-        options.verification.num_threads = std::max(1, std::min(internal::ResolveThreads(options.verification.num_threads),
-                                                                internal::ResolveThreads(0) / parallel_settings));
-      LoopDetector detector(MakeRunIndex(c, vocabulary), options, c.features, dataset.intrinsics());
-      detector.UseReplayCache(replay);
-      for (std::size_t i = 0; i < dataset.size(); ++i) {
-        RecordResult(detector, detector.Process((*features)[i], dataset.frame(i).timestamp_s, FrameOdometry(dataset.frame(i))), &results[s]);
-        bar.Update(++frames_done);
-      }
+      results[s] = sequence.Replay(configs[s], parallel_settings, [&] { bar.Update(++frames_done); });
     }
   });
   bar.Finish();
-  std::vector<PrPoint> points;
+  std::vector<PrPoint>& points = result.points;
   std::vector<std::string> labels;
   for (std::size_t s = 0; s < configs.size(); ++s) {
     std::string setting, label;
@@ -200,63 +226,83 @@ int RunSweep(const SweepArgs& args) {
     labels.push_back(label);
   }
   const double seconds = internal::SecondsSince(start);
-  const PrSummary summary = SummarisePr(points);
+  result.summary = SummarisePr(points);
+  const PrSummary& summary = result.summary;
+  result.ground_truth = truth_sources[truth_of.back()];
+  result.seconds = seconds;
+  result.replay = sequence.replay_stats();
 
-  std::ostringstream csv;
-  for (const Param& p : params) csv << p.key << ',';
-  // The false-loop bands come after the columns that were there first, so that readers by position keep working.
-  csv << "tp,fp,fn,precision,recall,f1,fp_radius_to_6m,fp_6_to_10m,fp_10_to_25m,fp_beyond_25m,fp_unknown\n";
-  for (std::size_t s = 0; s < points.size(); ++s) {
-    for (const std::string& v : grid[s]) csv << v << ',';
-    const DetectionMetrics& m = points[s].metrics;
-    const FalseLoopBands& b = m.fp_bands;
-    char row[256];
-    std::snprintf(row, sizeof(row), "%d,%d,%d,%.6f,%.6f,%.6f,%d,%d,%d,%d,%d\n", m.tp, m.fp, m.fn, m.precision, m.recall, m.f1,
-                  b.radius_to_6m, b.from_6_to_10m, b.from_10_to_25m, b.beyond_25m, b.unknown);
-    csv << row;
+  if (!args.out.empty()) {
+    std::ostringstream csv;
+    for (const SweepParam& p : params) csv << p.key << ',';
+    // The false-loop bands come after the columns that were there first, so that readers by position keep working.
+    csv << "tp,fp,fn,precision,recall,f1,fp_radius_to_6m,fp_6_to_10m,fp_10_to_25m,fp_beyond_25m,fp_unknown\n";
+    for (std::size_t s = 0; s < points.size(); ++s) {
+      for (const std::string& v : grid[s]) csv << v << ',';
+      const DetectionMetrics& m = points[s].metrics;
+      const FalseLoopBands& b = m.fp_bands;
+      char row[256];
+      std::snprintf(row, sizeof(row), "%d,%d,%d,%.6f,%.6f,%.6f,%d,%d,%d,%d,%d\n", m.tp, m.fp, m.fn, m.precision, m.recall, m.f1,
+                    b.radius_to_6m, b.from_6_to_10m, b.from_10_to_25m, b.beyond_25m, b.unknown);
+      csv << row;
+    }
+    SaveTrainedVocabulary(base, vocabulary, args.out);
+    internal::WriteFileAtomically(args.out + "/pr.csv", csv.str());
+    auto setting_of = [&](int index) { return index < 0 ? std::string("null") : Json(points[static_cast<std::size_t>(index)].setting); };
+    std::ostringstream json;
+    json << "{\n  \"settings\": " << points.size()
+         << ",\n  \"best_recall_at_full_precision\": " << FormatNumber("%.10g", summary.best_recall_at_full_precision)
+         << ",\n  \"best_recall_at_full_precision_setting\": " << setting_of(summary.best_recall_at_full_precision_index)
+         << ",\n  \"best_f1\": " << FormatNumber("%.10g", summary.best_f1)
+         << ",\n  \"best_f1_setting\": " << setting_of(summary.best_f1_index)
+         << ",\n  \"area_under_pr_curve\": " << FormatNumber("%.10g", summary.area_under_curve)
+         << ",\n  \"ground_truth\": " << Json(result.ground_truth)
+         << ",\n  \"seconds\": " << FormatNumber("%.10g", seconds)
+         << ",\n  \"verifications\": " << result.replay.verifications
+         << ",\n  \"verifications_reused\": " << result.replay.reused << "\n}\n";
+    internal::WriteFileAtomically(args.out + "/summary.json", json.str());
+    const std::string name = std::filesystem::path(base.dataset.root).filename().string();
+    WritePrPlot(args.out + "/pr.png", "precision / recall over " + params[0].key + " (" + name + ")", points, labels);
+    const int shown =
+        summary.best_recall_at_full_precision_index >= 0 ? summary.best_recall_at_full_precision_index : summary.best_f1_index;
+    WriteTrajectoryPlot(args.out + "/trajectory.png", "loops at " + points[static_cast<std::size_t>(shown)].setting, dataset,
+                        results[static_cast<std::size_t>(shown)], truths[truth_of[static_cast<std::size_t>(shown)]]);
+    internal::WriteFileAtomically(args.out + "/config.yaml", ConfigToYaml(base));
+    WriteSweepReport(args.out, base, points, summary, shown, seconds);
   }
-  SaveTrainedVocabulary(base, vocabulary, args.out);
-  internal::WriteFileAtomically(args.out + "/pr.csv", csv.str());
-  auto setting_of = [&](int index) { return index < 0 ? std::string("null") : Json(points[static_cast<std::size_t>(index)].setting); };
-  std::ostringstream json;
-  json << "{\n  \"settings\": " << points.size()
-       << ",\n  \"best_recall_at_full_precision\": " << FormatNumber("%.10g", summary.best_recall_at_full_precision)
-       << ",\n  \"best_recall_at_full_precision_setting\": " << setting_of(summary.best_recall_at_full_precision_index)
-       << ",\n  \"best_f1\": " << FormatNumber("%.10g", summary.best_f1)
-       << ",\n  \"best_f1_setting\": " << setting_of(summary.best_f1_index)
-       << ",\n  \"area_under_pr_curve\": " << FormatNumber("%.10g", summary.area_under_curve)
-       << ",\n  \"ground_truth\": " << Json(truth_sources[truth_of.back()])
-       << ",\n  \"seconds\": " << FormatNumber("%.10g", seconds)
-       << ",\n  \"verifications\": " << GetReplayCacheStats(*replay).verifications
-       << ",\n  \"verifications_reused\": " << GetReplayCacheStats(*replay).reused << "\n}\n";
-  internal::WriteFileAtomically(args.out + "/summary.json", json.str());
-  const std::string name = std::filesystem::path(base.dataset.root).filename().string();
-  WritePrPlot(args.out + "/pr.png", "precision / recall over " + params[0].key + " (" + name + ")", points, labels);
-  const int shown =
-      summary.best_recall_at_full_precision_index >= 0 ? summary.best_recall_at_full_precision_index : summary.best_f1_index;
-  WriteTrajectoryPlot(args.out + "/trajectory.png", "loops at " + points[static_cast<std::size_t>(shown)].setting, dataset,
-                      results[static_cast<std::size_t>(shown)], truths[truth_of[static_cast<std::size_t>(shown)]]);
-  internal::WriteFileAtomically(args.out + "/config.yaml", ConfigToYaml(base));
-  WriteSweepReport(args.out, base, points, summary, shown, seconds);
+  if (!out) return result;
 
-  std::cout << "loopdetect sweep: " << points.size() << " settings over " << dataset.size() << " frames of " << base.dataset.root
-            << " in " << FormatNumber("%.10g", std::round(seconds * 10) / 10) << " s ("
-            << GetReplayCacheStats(*replay).verifications << " verifications, " << GetReplayCacheStats(*replay).reused
-            << " reused)\n";
+  *out << "loopdetect sweep: " << points.size() << " settings over " << dataset.size() << " frames of " << base.dataset.root
+       << " in " << FormatNumber("%.10g", std::round(seconds * 10) / 10) << " s (" << result.replay.verifications
+       << " verifications, " << result.replay.reused << " reused)\n";
   for (std::size_t s = 0; s < points.size(); ++s) {
     const DetectionMetrics& m = points[s].metrics;
-    std::printf("  %-40s TP %4d FP %4d FN %4d  precision %.4f recall %.4f F1 %.4f\n", points[s].setting.c_str(), m.tp, m.fp, m.fn,
-                m.precision, m.recall, m.f1);
+    const char* format = "  %-40s TP %4d FP %4d FN %4d  precision %.4f recall %.4f F1 %.4f\n";
+    std::string line(static_cast<std::size_t>(std::snprintf(nullptr, 0, format, points[s].setting.c_str(), m.tp, m.fp, m.fn,
+                                                             m.precision, m.recall, m.f1)) + 1, '\0');
+    std::snprintf(line.data(), line.size(), format, points[s].setting.c_str(), m.tp, m.fp, m.fn, m.precision, m.recall, m.f1);
+    line.pop_back();
+    *out << line;
   }
   if (summary.best_recall_at_full_precision_index >= 0) {
-    std::cout << "  best recall at 100% precision: " << FormatNumber("%.10g", summary.best_recall_at_full_precision) << " ("
-              << points[static_cast<std::size_t>(summary.best_recall_at_full_precision_index)].setting << ")\n";
+    *out << "  best recall at 100% precision: " << FormatNumber("%.10g", summary.best_recall_at_full_precision) << " ("
+         << points[static_cast<std::size_t>(summary.best_recall_at_full_precision_index)].setting << ")\n";
   } else {
-    std::cout << "  no setting reaches 100% precision\n";
+    *out << "  no setting reaches 100% precision\n";
   }
-  std::cout << "  best F1: " << FormatNumber("%.10g", summary.best_f1) << " ("
-            << points[static_cast<std::size_t>(summary.best_f1_index)].setting << "), area under the PR curve "
-            << FormatNumber("%.10g", summary.area_under_curve) << "\n";
+  *out << "  best F1: " << FormatNumber("%.10g", summary.best_f1) << " ("
+       << points[static_cast<std::size_t>(summary.best_f1_index)].setting << "), area under the PR curve "
+       << FormatNumber("%.10g", summary.area_under_curve) << "\n";
+  return result;
+}
+
+namespace {
+
+int RunSweep(const SweepArgs& args) {
+  SweepRequest request = args.request;
+  request.config = args.common.config;
+  request.overrides = CommonOverrides(args.common);
+  RunSweepJob(request, &std::cout);
   return kExitOk;
 }
 
@@ -268,10 +314,10 @@ void AddSweepCommand(CLI::App& app, Action* action) {
   CommonRunOptionsHelp help;
   help.set = "Overrides any key for every setting (repeatable)";
   AddCommonRunOptions(*sweep, &args->common, help);
-  sweep->add_option("--param", args->params, "key=start:stop:step or key=v1,v2,... (repeatable: a grid)")->required();
-  sweep->add_option("--cache", args->cache, "Cache folder for features and in-sequence vocabularies");
-  sweep->add_option("--out", args->out, "Output folder")->required();
-  sweep->add_option("--threads", args->threads, "Settings run in parallel (0 = all cores)")->capture_default_str();
+  sweep->add_option("--param", args->request.params, "key=start:stop:step or key=v1,v2,... (repeatable: a grid)")->required();
+  sweep->add_option("--cache", args->request.cache, "Cache folder for features and in-sequence vocabularies");
+  sweep->add_option("--out", args->request.out, "Output folder")->required();
+  sweep->add_option("--threads", args->request.threads, "Settings run in parallel (0 = all cores)")->capture_default_str();
   sweep->callback([action, args] { *action = [args] { return RunSweep(*args); }; });
 }
 

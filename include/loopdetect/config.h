@@ -3,6 +3,8 @@
 // section.name=value` overrides a key after the file is read.
 #pragma once
 
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -70,5 +72,28 @@ std::vector<std::string> ConfigKeys();
 std::string ConfigToYaml(const RunConfig& config);
 // InvalidArgument problems of every options struct, as ConfigError lines.
 void CheckRunConfig(const RunConfig& config, const std::string& source);
+
+// --- the detector of a configuration (what `loopdetect run` and the Python module build) -----
+
+// ConfigError "<vocabulary_name>: ... detector.direct_index_levels_up ..." when the vocabulary has
+// no level that many levels above its leaves (the database would refuse it without naming the key
+// or the file).
+void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name);
+
+// The vocabulary of vocabulary.file (loaded, checked by CheckDirectIndexLevel); null for an index
+// that needs none (index.method hashbow, hbst), whatever vocabulary.file says. A vocabulary tree
+// with vocabulary.file empty needs one trained on the sequence first (the CLI does that):
+// InvalidArgumentError naming vocabulary.file.
+std::shared_ptr<const Vocabulary> LoadConfigVocabulary(const RunConfig& config);
+
+// A new, empty index of config.index (the vocabulary tree on `vocabulary`, direct index at
+// detector.direct_index_levels_up).
+std::unique_ptr<PlaceIndex> MakeConfigIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary);
+
+// A new detector of `config` (index, detector and feature options) on `vocabulary` (see
+// LoadConfigVocabulary) with the camera's intrinsics (geometric verification estimates the pose
+// only with them).
+LoopDetector MakeConfigDetector(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary,
+                                std::optional<CameraIntrinsics> intrinsics);
 
 }  // namespace loopdetect
