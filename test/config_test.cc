@@ -134,5 +134,34 @@ TEST(Config, ShippedConfigsAreValid) {
   }
 }
 
+TEST(ConfigDetector, VocabularyOfTheConfigIsLoadedCheckedOrNotNeeded) {
+  RunConfig c = LoadRunConfig(std::string(LOOPDETECT_SOURCE_DIR) + "/config/sample.yaml");
+  // sample.yaml: the demo's k=10 L=5 vocabulary.
+  const auto vocabulary = LoadConfigVocabulary(c);
+  ASSERT_NE(vocabulary, nullptr);
+  EXPECT_EQ(vocabulary->branching(), 10);
+  EXPECT_EQ(vocabulary->levels(), 5);
+  LoopDetector detector = MakeConfigDetector(c, vocabulary, std::nullopt);
+  EXPECT_EQ(detector.num_frames(), 0u);
+  EXPECT_EQ(detector.options().verification.min_inliers, 50);
+  EXPECT_EQ(detector.index().method(), IndexMethod::kVocabularyTree);
+
+  // L=5 has levels 0..4 above the leaves.
+  c.detector.direct_index_levels_up = 5;
+  try {
+    LoadConfigVocabulary(c);
+    ADD_FAILURE() << "direct_index_levels_up 5 accepted on L=5";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("vocabulary.ldv"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("must be 0..4"), std::string::npos) << e.what();
+  }
+  c.detector.direct_index_levels_up = 2;
+  c.vocabulary.file.clear();
+  EXPECT_THROW(LoadConfigVocabulary(c), InvalidArgumentError);  // the tree needs one
+  c.index.method = IndexMethod::kHashBow;
+  EXPECT_EQ(LoadConfigVocabulary(c), nullptr);
+  EXPECT_EQ(MakeConfigIndex(c, nullptr)->method(), IndexMethod::kHashBow);
+}
+
 }  // namespace
 }  // namespace loopdetect
