@@ -175,3 +175,35 @@ def test_detector_with_a_vocabulary_object(demo_frames):
     assert det.config_value("verification.min_inliers") == "50"
     det.process(demo_frames[0][0], demo_frames[0][1])
     assert len(det) == 1
+
+
+def test_process_releases_the_gil():
+    """Python code runs while process() works on a large image: held, the GIL would stop this
+    thread for the whole call (one gap as long as the call between two loop iterations)."""
+    import threading
+    import time
+
+    rng = np.random.default_rng(1)
+    image = rng.integers(0, 256, (3000, 4000), dtype=np.uint8)  # ORB on 12 Mpx: a few hundred ms
+    det = loopdetect.Detector(config=SAMPLE_CONFIG, set={"features.num_features": 5000})
+    done = threading.Event()
+    call_s = []
+
+    def work():
+        start = time.perf_counter()
+        det.process(image, 0.0)
+        call_s.append(time.perf_counter() - start)
+        done.set()
+
+    thread = threading.Thread(target=work)
+    last = time.perf_counter()
+    longest_gap = 0.0
+    thread.start()
+    while not done.is_set():
+        now = time.perf_counter()
+        longest_gap = max(longest_gap, now - last)
+        last = now
+    thread.join()
+    assert len(det) == 1
+    assert call_s[0] > 0.05, call_s  # long enough to tell
+    assert longest_gap < call_s[0] / 2, (longest_gap, call_s[0])
