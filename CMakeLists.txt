@@ -80,7 +80,7 @@ if(LOOPDETECT_BUILD_TOOLS)
   file(GLOB LOOPDETECT_TOOL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/*.cc)
   add_executable(loopdetect_cli ${LOOPDETECT_TOOL_SOURCES})
   set_target_properties(loopdetect_cli PROPERTIES OUTPUT_NAME loopdetect)
-  target_link_libraries(loopdetect_cli PRIVATE loopdetect CLI11::CLI11 Threads::Threads)
+  target_link_libraries(loopdetect_cli PRIVATE loopdetect CLI11::CLI11 yaml-cpp Threads::Threads)  # yaml-cpp: the benchmark configuration
   target_include_directories(loopdetect_cli PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_options(loopdetect_cli PRIVATE ${LOOPDETECT_WARNINGS})
   if(LOOPDETECT_HAS_MPOPCNT)

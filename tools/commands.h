@@ -16,6 +16,7 @@ void AddRunCommand(CLI::App& app, Action* action);
 void AddSweepCommand(CLI::App& app, Action* action);
 void AddGtCommand(CLI::App& app, Action* action);
 void AddRetrievalCommand(CLI::App& app, Action* action);
+void AddBenchmarkCommand(CLI::App& app, Action* action);
 void AddOdometryCommand(CLI::App& app, Action* action);
 
 // Exit codes shared by every command.

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   AddBenchCommand(app, &action);
   AddGtCommand(app, &action);
   AddRetrievalCommand(app, &action);
+  AddBenchmarkCommand(app, &action);
   AddOdometryCommand(app, &action);
   try {
     app.parse(argc, argv);

@@ -178,4 +178,133 @@ void WritePrPlot(const std::string& path, const std::string& title, const std::v
   WritePng(path, img);
 }
 
+namespace {
+
+// Distinct colours for the curves of the benchmark figures (BGR).
+const cv::Scalar kPalette[] = {{200, 90, 30}, {40, 40, 220}, {40, 160, 40}, {0, 140, 255}, {150, 60, 150}, {30, 30, 30}, {160, 160, 0}, {90, 90, 160}};
+
+// The cells that ran, and the distinct "method / features" labels in row order.
+std::vector<std::string> CurveLabels(const std::vector<BenchmarkRow>& rows) {
+  std::vector<std::string> labels;
+  for (const BenchmarkRow& r : rows) {
+    if (r.status != "ok") continue;
+    const std::string label = r.method + " / " + r.features;
+    if (std::find(labels.begin(), labels.end(), label) == labels.end()) labels.push_back(label);
+  }
+  return labels;
+}
+
+cv::Scalar ColourOf(const std::vector<std::string>& labels, const std::string& label) {
+  const auto i = static_cast<std::size_t>(std::find(labels.begin(), labels.end(), label) - labels.begin());
+  return kPalette[i % (sizeof(kPalette) / sizeof(kPalette[0]))];
+}
+
+}  // namespace
+
+void WriteRecallAtKPlot(const std::string& path, const std::vector<BenchmarkRow>& rows) {
+  std::vector<std::string> datasets;
+  for (const BenchmarkRow& r : rows)
+    if (r.status == "ok" && std::find(datasets.begin(), datasets.end(), r.dataset) == datasets.end()) datasets.push_back(r.dataset);
+  const std::vector<std::string> labels = CurveLabels(rows);
+  const int columns = std::max(1, std::min(3, static_cast<int>(datasets.size())));
+  const int panel_rows = std::max(1, (static_cast<int>(datasets.size()) + columns - 1) / columns);
+  const int pw = 420, ph = 340, legend_h = 30 + 22 * static_cast<int>(labels.size());
+  const int W = columns * pw, H = 50 + panel_rows * ph + legend_h;
+  cv::Mat img(H, W, CV_8UC3, kWhite);
+  Text(img, "recall@K (a correct image among the first K)", {20, 30}, 0.65, kBlack, 2);
+  if (datasets.empty()) Text(img, "no cell ran: nothing to draw", {20, 80});
+  for (std::size_t d = 0; d < datasets.size(); ++d) {
+    const int ox = static_cast<int>(d % static_cast<std::size_t>(columns)) * pw, oy = 50 + static_cast<int>(d / static_cast<std::size_t>(columns)) * ph;
+    const int left = ox + 55, right = ox + pw - 15, top = oy + 30, bottom = oy + ph - 45;
+    int max_k = 1;
+    double y0 = 1.0;
+    for (const BenchmarkRow& r : rows) {
+      if (r.status != "ok" || r.dataset != datasets[d]) continue;
+      max_k = std::max(max_k, static_cast<int>(r.scores.recall_at.size()));
+      for (double v : r.scores.recall_at) y0 = std::min(y0, v);
+    }
+    y0 = std::max(0.0, std::floor(y0 * 10 - 1e-9) / 10);
+    if (y0 > 0.9) y0 = 0.9;
+    auto P = [&](double k, double recall) {
+      return cv::Point(static_cast<int>(left + (k - 1) / std::max(1, max_k - 1) * (right - left)),
+                       static_cast<int>(bottom - (recall - y0) / (1 - y0) * (bottom - top)));
+    };
+    Text(img, datasets[d], {left, oy + 18}, 0.55, kBlack, 1);
+    for (double v = y0; v <= 1 + 1e-9; v += (1 - y0) > 0.45 ? 0.1 : 0.05) {
+      cv::line(img, P(1, v), P(max_k, v), kLightGrey, 1);
+      Text(img, FormatNumber("%.2f", v), P(1, v) + cv::Point(-45, 5), 0.4, kGrey);
+    }
+    const int kstep = max_k > 12 ? 5 : 1;
+    for (int k = 1; k <= max_k; k += (k == 1 && kstep > 1 ? kstep - 1 : kstep)) {
+      cv::line(img, P(k, y0), P(k, 1), kLightGrey, 1);
+      Text(img, std::to_string(k), P(k, y0) + cv::Point(-5, 18), 0.4, kGrey);
+    }
+    cv::rectangle(img, P(1, 1), P(max_k, y0), kBlack, 1);
+    Text(img, "K", {(left + right) / 2, bottom + 36}, 0.5, kGrey);
+    for (const BenchmarkRow& r : rows) {
+      if (r.status != "ok" || r.dataset != datasets[d]) continue;
+      const cv::Scalar c = ColourOf(labels, r.method + " / " + r.features);
+      for (std::size_t k = 1; k < r.scores.recall_at.size(); ++k)
+        cv::line(img, P(static_cast<double>(k), r.scores.recall_at[k - 1]), P(static_cast<double>(k + 1), r.scores.recall_at[k]), c, 2, cv::LINE_AA);
+      if (!r.scores.recall_at.empty()) cv::circle(img, P(1, r.scores.recall_at[0]), 4, c, cv::FILLED, cv::LINE_AA);
+    }
+  }
+  int y = 50 + panel_rows * ph + 20;
+  for (const std::string& label : labels) {
+    cv::line(img, {20, y - 5}, {50, y - 5}, ColourOf(labels, label), 3);
+    Text(img, label, {60, y}, 0.45);
+    y += 22;
+  }
+  WritePng(path, img);
+}
+
+void WriteTimeVsAccuracyPlot(const std::string& path, const std::vector<BenchmarkRow>& rows) {
+  const std::vector<std::string> labels = CurveLabels(rows);
+  const int W = 900, H = 640 + 22 * static_cast<int>(labels.size()), left = 80, right = 40, top = 60, bottom = 22 * static_cast<int>(labels.size()) + 90;
+  cv::Mat img(H, W, CV_8UC3, kWhite);
+  Text(img, "mAP against query time (each cell of the grid)", {left, 30}, 0.65, kBlack, 2);
+  // x: mean ms per query, log10; y: mAP in [0, 1].
+  double x0 = 1e300, x1 = -1e300;
+  std::vector<const BenchmarkRow*> points;
+  for (const BenchmarkRow& r : rows) {
+    if (r.status != "ok" || r.scores.queries == 0) continue;
+    const double ms = std::max(r.query_ms / r.scores.queries, 1e-4);
+    x0 = std::min(x0, std::log10(ms));
+    x1 = std::max(x1, std::log10(ms));
+    points.push_back(&r);
+  }
+  if (points.empty()) {
+    Text(img, "no cell ran: nothing to draw", {left, H / 2});
+    return WritePng(path, img);
+  }
+  x0 = std::floor(x0);
+  x1 = std::max(std::ceil(x1), x0 + 1);
+  auto P = [&](double log_ms, double map) {
+    return cv::Point(static_cast<int>(left + (log_ms - x0) / (x1 - x0) * (W - left - right)), static_cast<int>(H - bottom - map * (H - top - bottom)));
+  };
+  for (double v = x0; v <= x1 + 1e-9; v += 1) {
+    cv::line(img, P(v, 0), P(v, 1), kLightGrey, 1);
+    Text(img, FormatNumber("%g", std::pow(10.0, v)), P(v, 0) + cv::Point(-14, 20), 0.45, kGrey);
+  }
+  for (double v = 0; v <= 1 + 1e-9; v += 0.1) {
+    cv::line(img, P(x0, v), P(x1, v), kLightGrey, 1);
+    Text(img, FormatNumber("%.1f", v), P(x0, v) + cv::Point(-35, 5), 0.45, kGrey);
+  }
+  cv::rectangle(img, P(x0, 1), P(x1, 0), kBlack, 1);
+  Text(img, "mean query time per query [ms, log scale]", {W / 2 - 170, H - bottom + 45}, 0.5);
+  Text(img, "mAP", {10, top - 12}, 0.55);
+  for (const BenchmarkRow* r : points) {
+    const cv::Point p = P(std::log10(std::max(r->query_ms / r->scores.queries, 1e-4)), r->map());
+    cv::circle(img, p, 6, ColourOf(labels, r->method + " / " + r->features), cv::FILLED, cv::LINE_AA);
+    Text(img, r->dataset, p + cv::Point(8, -6), 0.4, kBlack);
+  }
+  int y = H - bottom + 75;
+  for (const std::string& label : labels) {
+    cv::circle(img, {left + 6, y - 5}, 6, ColourOf(labels, label), cv::FILLED, cv::LINE_AA);
+    Text(img, label, {left + 20, y}, 0.45);
+    y += 22;
+  }
+  WritePng(path, img);
+}
+
 }  // namespace loopdetect::cli

@@ -9,6 +9,7 @@
 #include "loopdetect/ground_truth.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/pr_curve.h"
+#include "tools/benchmark_outputs.h"
 
 namespace loopdetect::cli {
 
@@ -21,5 +22,12 @@ void WriteTrajectoryPlot(const std::string& path, const std::string& title, cons
 // Precision (y) against recall (x), one labelled point per setting, joined in sweep order.
 void WritePrPlot(const std::string& path, const std::string& title, const std::vector<PrPoint>& points,
                  const std::vector<std::string>& labels);
+
+// `loopdetect benchmark`: recall@K curves, one panel per dataset, one curve per (method,
+// features) cell that ran.
+void WriteRecallAtKPlot(const std::string& path, const std::vector<BenchmarkRow>& rows);
+// `loopdetect benchmark`: mAP against the mean query time per query (log scale), one point per
+// cell that ran, coloured by method, labelled with the dataset.
+void WriteTimeVsAccuracyPlot(const std::string& path, const std::vector<BenchmarkRow>& rows);
 
 }  // namespace loopdetect::cli

@@ -7,17 +7,6 @@
 #include "tools/text_format.h"
 
 namespace loopdetect::cli {
-namespace {
-
-// CSV field: quoted when it holds a comma, quote or line break.
-std::string CsvField(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
-}
-
-}  // namespace
 
 void PrintRetrievalSummary(std::ostream& out, const RetrievalRun& run) {
   const RetrievalScores& s = run.scores;

@@ -9,4 +9,7 @@ namespace loopdetect::cli {
 // characters (a longer result is cut there).
 std::string FormatNumber(const char* format, double value);
 
+// A CSV field: quoted when it holds a comma, quote or line break (quotes doubled).
+std::string CsvField(const std::string& text);
+
 }  // namespace loopdetect::cli

@@ -7,14 +7,44 @@
 
 #include <vector>
 
+#include "loopdetect/retrieval_datasets.h"
+
 namespace loopdetect {
 
-// Average precision: (1 / num_relevant) * sum over the ranks r (1-based) that hold a relevant
+// Two definitions of average precision are used by the benchmarks; they differ on the same
+// ranking (bad, good, good with 2 relevant: 7/12 here, 5/12 for Oxford's), so both are kept.
+//
+// AveragePrecision, "mean precision at the hits" (non-interpolated AP, TREC's):
+// (1 / num_relevant) * sum over the ranks r (1-based) that hold a relevant
 // image of precision@r = (relevant images among the first r) / r. Relevant images missing from
 // the ranking contribute 0, so num_relevant is the number the ranking should contain (the
 // group's other images). 1 when they come first, 0 when there is none to find (num_relevant 0).
 // InvalidArgumentError when num_relevant is smaller than the relevant images listed.
 double AveragePrecision(const std::vector<bool>& relevant, int num_relevant);
+
+// Average precision as Oxford's compute_ap (Philbin et al., also Holidays' eval script) computes
+// it: the area under the precision-recall curve by the trapezoid rule, the curve starting at
+// (recall 0, precision 1) and stepping through every rank: at each rank r (1-based) the area
+// grows by (recall_r - recall_{r-1}) * (precision_{r-1} + precision_r) / 2, so a relevant image
+// at rank r adds (1 / num_relevant) * ((hits - 1) / (r - 1) + hits / r) / 2 (the first term 1
+// at r = 1). Junk must already be removed from `relevant`. Same domain and errors as
+// AveragePrecision.
+double OxfordAveragePrecision(const std::vector<bool>& relevant, int num_relevant);
+
+enum class ApDefinition {
+  kMeanPrecisionAtHits,  // AveragePrecision
+  kOxfordTrapezoid,      // OxfordAveragePrecision
+};
+const char* ApDefinitionName(ApDefinition definition);  // "mean_precision_at_hits", "oxford_trapezoid"
+// The definition a benchmark's own evaluation uses: the trapezoid for oxford and holidays (their
+// scripts), mean precision at the hits for the others (what `loopdetect retrieval` reports).
+ApDefinition BenchmarkApDefinition(RetrievalDatasetType type);
+
+// The ranking of one query judged against its ground truth, junk removed (Oxford's rule: a junk
+// image is skipped, so it is neither relevant nor irrelevant and does not take a rank):
+// element r tells whether the (r + 1)-th non-junk image of `ranking` is relevant. `relevant`
+// and `junk` ascending.
+std::vector<bool> JudgeRanking(const std::vector<int>& ranking, const std::vector<int>& relevant, const std::vector<int>& junk);
 
 // Whether a relevant image is among the first k of the ranking (k >= 1, else
 // InvalidArgumentError). The top-K accuracy of a benchmark is the mean of this over queries.
@@ -41,5 +71,26 @@ struct RetrievalScores {
 // InvalidArgumentError when rankings and groups differ in size, or a ranking holds its own query,
 // an id outside 0 .. groups.size()-1 or an id twice.
 RetrievalScores ScoreRankings(const std::vector<std::vector<int>>& rankings, const std::vector<int>& groups);
+
+struct BenchmarkScores {
+  int queries = 0;                   // queries scored: those with at least one relevant image
+  int queries_without_relevant = 0;  // not scored (a group of one, a loop outside the database)
+  // recall_at[k - 1], k = 1 .. max_k: fraction of scored queries with a relevant image among
+  // the first k non-junk results (place recognition's recall@K; UKBench's top-K accuracy).
+  std::vector<double> recall_at;
+  // Percentage of correctly recognised places: 100 * recall_at[0] (the same number, in %).
+  double top1_percent = 0.0;
+  double map_mean_precision = 0.0;  // mean AveragePrecision over scored queries
+  double map_oxford = 0.0;          // mean OxfordAveragePrecision over scored queries
+  // Mean NsScore(.., 4) of the judged ranking: UKBench's N-S score, meaningful when the query
+  // image is in its own junk set (groups, ukbench), 4.0 perfect for groups of 4.
+  double ns_score = 0.0;
+  double RecallAt(int k) const;  // recall_at[k - 1], or the last value for k > max_k; 0 when empty
+};
+
+// Scores rankings[q] (image ids best first) of queries[q]: junk skipped, relevant images the
+// ranking misses contribute 0 to AP. InvalidArgumentError when the sizes differ, max_k < 1, or a
+// ranking holds an id outside 0 .. database_size - 1 of its query or an id twice.
+BenchmarkScores ScoreBenchmark(const std::vector<std::vector<int>>& rankings, const std::vector<RetrievalQuery>& queries, int max_k = 25);
 
 }  // namespace loopdetect

@@ -1,0 +1,162 @@
+// `loopdetect benchmark` as a user runs it: the grid of a YAML file on the shipped UKBench
+// samples, with a features type that is not implemented (unsupported rows) and a dataset that
+// cannot be read (error rows) while the other cells complete.
+#include <map>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "test/cli_util.h"
+#include "test/fixture_util.h"
+
+namespace loopdetect {
+namespace {
+
+using test::TempDir;
+using test::WriteText;
+
+// Rows of a CSV text, fields unquoted ("" inside quotes is a quote).
+std::vector<std::vector<std::string>> ParseCsv(const std::string& text) {
+  std::vector<std::vector<std::string>> rows(1);
+  std::string field;
+  bool quoted = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') {
+        field += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        field += c;
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      rows.back().push_back(field);
+      field.clear();
+    } else if (c == '\n') {
+      rows.back().push_back(field);
+      field.clear();
+      rows.emplace_back();
+    } else {
+      field += c;
+    }
+  }
+  if (rows.back().empty()) rows.pop_back();
+  return rows;
+}
+
+using Row = std::map<std::string, std::string>;
+
+std::vector<Row> ReadRows(const std::string& path) {
+  const auto table = ParseCsv(test::ReadText(path));
+  std::vector<Row> rows;
+  for (std::size_t r = 1; r < table.size(); ++r) {
+    Row row;
+    for (std::size_t c = 0; c < table[0].size() && c < table[r].size(); ++c) row[table[0][c]] = table[r][c];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST(BenchmarkCli, RunsTheGridWithUnsupportedAndErrorRowsWhileTheOtherCellsComplete) {
+  TempDir dir;
+  WriteText(dir.file("bench.yaml"),
+            "datasets:\n"
+            "  - {name: broken, type: oxford, images: " + dir.file("no_images") + ", gt: " + dir.file("no_gt") + "}\n"
+            "  - {name: ukbench56, type: groups, images: " + test::DataPath("ukbench56") + ", groups: " +
+                test::DataPath("ukbench56/groups.tsv") + "}\n"
+            "  - {name: ukbench8, type: ukbench, images: " + test::DataPath("ukbench") + ", vocabulary: {k: 8, levels: 3, seed: 1}}\n"
+            "methods: [vocabulary_tree, hashbow, hbst]\n"
+            "features:\n"
+            "  - {type: orb, num_features: 1000}\n"
+            "  - {type: sift}\n");
+  const test::CliOutcome o = test::RunCli("benchmark --config " + dir.file("bench.yaml") + " --out " + dir.file("out"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const std::string header = test::ReadText(dir.file("out/benchmark.csv")).substr(0, 300);
+  for (const char* column : {"method", "features", "dataset", "top1", "recall_at_1", "recall_at_5", "recall_at_10", "map", "add_ms",
+                             "query_ms", "extract_ms_per_image", "status", "error"}) {
+    EXPECT_NE(header.find(std::string(column) + ","), std::string::npos) << column << " in " << header;
+  }
+  const std::vector<Row> rows = ReadRows(dir.file("out/benchmark.csv"));
+  ASSERT_EQ(rows.size(), 3u * 2u * 3u);  // datasets x features x methods
+  int ok = 0;
+  for (const Row& r : rows) {
+    if (r.at("dataset") == "broken") {
+      EXPECT_EQ(r.at("status"), "error") << r.at("method") << " " << r.at("features");
+      EXPECT_NE(r.at("error").find(dir.file("no_images")), std::string::npos) << r.at("error");
+    } else if (r.at("features") == "sift") {
+      EXPECT_EQ(r.at("status"), "unsupported");
+      EXPECT_NE(r.at("error").find("'sift' is not implemented"), std::string::npos) << r.at("error");
+      EXPECT_EQ(r.at("top1"), "");
+    } else {
+      ++ok;
+      EXPECT_EQ(r.at("status"), "ok") << r.at("error");
+      EXPECT_EQ(r.at("error"), "");
+      const double top1 = std::stod(r.at("top1")), r1 = std::stod(r.at("recall_at_1")), r5 = std::stod(r.at("recall_at_5")),
+                   r10 = std::stod(r.at("recall_at_10")), map = std::stod(r.at("map"));
+      EXPECT_NEAR(top1, 100.0 * r1, 0.01);  // the same number in %
+      EXPECT_LE(r1, r5);
+      EXPECT_LE(r5, r10);
+      EXPECT_GT(map, 0.0);
+      EXPECT_LE(map, 1.0);
+      EXPECT_EQ(r.at("map_definition"), "mean_precision_at_hits");
+      EXPECT_GT(std::stod(r.at("query_ms")), 0.0);
+      EXPECT_GT(std::stod(r.at("extract_ms_per_image")), 0.0);
+      EXPECT_EQ(r.at("queries"), r.at("dataset") == "ukbench56" ? "56" : "8");
+      if (r.at("dataset") == "ukbench56" && r.at("method") == "vocabulary_tree") {
+        // `loopdetect retrieval` on the same images and vocabulary settings: top-1 0.982, mAP 0.933
+        // (README); the floors are those of its CLI test.
+        EXPECT_GE(r1, 0.90);
+        EXPECT_GE(map, 0.85);
+        EXPECT_NE(r.at("vocabulary").find("trained on the dataset (k=10, L=4, seed 0)"), std::string::npos);
+      }
+      if (r.at("dataset") == "ukbench8" && r.at("method") == "vocabulary_tree") {
+        EXPECT_NE(r.at("vocabulary").find("k=8, L=3, seed 1"), std::string::npos) << r.at("vocabulary");
+      }
+    }
+  }
+  EXPECT_EQ(ok, 2 * 3);
+  for (const char* file : {"benchmark.md", "recall_at_k.csv", "recall_at_k.png", "time_vs_accuracy.png"}) {
+    EXPECT_TRUE(std::filesystem::is_regular_file(dir.file(std::string("out/") + file))) << file;
+  }
+  const std::string md = test::ReadText(dir.file("out/benchmark.md"));
+  EXPECT_NE(md.find("## ukbench56"), std::string::npos);
+  EXPECT_NE(md.find("| hbst | sift | ukbench8 | unsupported |"), std::string::npos) << md;
+  // recall@K: 25 values per cell that ran.
+  EXPECT_EQ(test::CountLines(test::ReadText(dir.file("out/recall_at_k.csv"))), 1u + 6u * 25u);
+}
+
+TEST(BenchmarkCli, ABadConfigurationListsEveryProblemWithItsLine) {
+  TempDir dir;
+  WriteText(dir.file("bench.yaml"),
+            "datasets:\n"
+            "  - {name: a, type: groups, images: x, groupz: y}\n"
+            "methods: [vocabulary_tree, bow_tree]\n"
+            "features: [orb]\n");
+  const test::CliOutcome o = test::RunCli("benchmark --config " + dir.file("bench.yaml") + " --out " + dir.file("out"));
+  EXPECT_EQ(o.exit_code, 1) << o.output;
+  EXPECT_NE(o.output.find("line 2: datasets[0].groupz: unknown key"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("line 3: methods[1]"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("bow_tree"), std::string::npos) << o.output;
+  EXPECT_EQ(test::RunCli("benchmark --config " + dir.file("bench.yaml")).exit_code, 2);  // no --out
+  const test::CliOutcome missing = test::RunCli("benchmark --config " + dir.file("none.yaml") + " --out " + dir.file("out"));
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.output.find(dir.file("none.yaml")), std::string::npos) << missing.output;
+}
+
+TEST(BenchmarkCli, TheShippedDemoConfigurationRunsOnTheRepositorysData) {
+  TempDir dir;
+  const test::CliOutcome o =
+      test::RunCli("benchmark --config " + std::string(LOOPDETECT_SOURCE_DIR) + "/config/benchmark_demo.yaml --out " + dir.file("out"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const std::vector<Row> rows = ReadRows(dir.file("out/benchmark.csv"));
+  ASSERT_EQ(rows.size(), 9u);
+  for (const Row& r : rows) EXPECT_EQ(r.at("status"), "ok") << r.at("dataset") << " " << r.at("method") << ": " << r.at("error");
+}
+
+}  // namespace
+}  // namespace loopdetect

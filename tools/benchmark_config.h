@@ -1,0 +1,75 @@
+// The configuration of `loopdetect benchmark`: a YAML file listing datasets, methods and
+// features; the command runs every (dataset, features, method) cell.
+//
+//   datasets:
+//     - {name: ukbench56, type: groups, images: DIR, groups: DIR/groups.tsv}
+//     - {name: holidays, type: holidays, images: DIR}
+//     - {name: ukbench, type: ukbench, images: DIR}
+//     - {name: oxford5k, type: oxford, images: DIR, gt: DIR}          # paris: the same
+//     - {name: kitti06, type: kitti, root: DIR, sequence: "06", radius_m: 4, min_gap_s: 10,
+//        min_travel_m: 25, dislocal_s: 2, stride: 1, max_frames: 0}
+//       # any of them: vocabulary: {file: F} or {k: 10, levels: 4, seed: 0, step: 1}
+//   methods: [vocabulary_tree, hashbow, hbst,
+//             {name: hashbow16x1, method: hashbow, set: [index.hashbow.bits=16, index.hashbow.num_tables=1]}]
+//   features:
+//     - {type: orb, num_features: 1000}      # name: defaults to the type
+//   threads: 0                                # extraction and training; 0 = every core
+//   max_k: 25                                 # recall@K curve up to K
+//
+// Relative paths are read relative to the configuration file's folder.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "loopdetect/ground_truth.h"
+#include "loopdetect/retrieval_datasets.h"
+
+namespace loopdetect::cli {
+
+struct BenchmarkDataset {
+  std::string name;
+  std::string type;     // as written (checked when the dataset is read: a bad one is an error row)
+  std::string images;   // groups, ukbench, holidays, oxford
+  std::string groups;   // groups
+  std::string gt;       // oxford
+  std::string root;     // kitti
+  std::string sequence = "00";
+  GroundTruthOptions ground_truth;
+  double dislocal_s = 2.0;
+  int stride = 1;
+  int max_frames = 0;
+  std::string vocabulary_file;  // empty: train on the dataset's images
+  int vocabulary_k = 10;
+  int vocabulary_levels = 4;
+  std::uint64_t vocabulary_seed = 0;
+  int vocabulary_step = 1;  // train on every step-th image
+  int line = 0;             // of the configuration, for messages
+};
+
+struct BenchmarkMethod {
+  std::string name;    // column `method`
+  std::string method;  // index.method
+  std::vector<std::string> sets;  // index.* "key=value"
+};
+
+struct BenchmarkFeatures {
+  std::string name;  // column `features`
+  std::string type;  // orb (others: reported as unsupported)
+  int num_features = 1000;
+};
+
+struct BenchmarkConfig {
+  std::vector<BenchmarkDataset> datasets;
+  std::vector<BenchmarkMethod> methods;
+  std::vector<BenchmarkFeatures> features;
+  int threads = 0;
+  int max_k = 25;
+};
+
+// ConfigError listing every problem (YAML syntax, unknown or missing keys, wrong types, unknown
+// method names, duplicate names) with its line; IoError for a missing file.
+BenchmarkConfig LoadBenchmarkConfig(const std::string& path);
+
+}  // namespace loopdetect::cli
