@@ -1,6 +1,8 @@
 // `loopdetect benchmark` as a user runs it: the grid of a YAML file on the shipped UKBench
 // samples, with a features type that is not implemented (unsupported rows) and a dataset that
 // cannot be read (error rows) while the other cells complete.
+#include <cstdio>
+#include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
@@ -130,6 +132,54 @@ TEST(BenchmarkCli, RunsTheGridWithUnsupportedAndErrorRowsWhileTheOtherCellsCompl
   EXPECT_EQ(test::CountLines(test::ReadText(dir.file("out/recall_at_k.csv"))), 1u + 6u * 25u);
 }
 
+// The 8 UKBench images (2 objects x 4 views) laid out as INRIA Holidays and as Oxford 5k, with a
+// query region: both layouts run end to end and are scored with the trapezoid AP.
+TEST(BenchmarkCli, RunsTheHolidaysAndOxfordLayoutsWithQueryRegions) {
+  TempDir dir;
+  namespace fs = std::filesystem;
+  for (int i = 0; i < 8; ++i) {
+    char source[64], holidays[64], oxford[64];
+    std::snprintf(source, sizeof(source), "ukbench/ukbench%05d.jpg", i);
+    std::snprintf(holidays, sizeof(holidays), "holidays/1%03d%02d.jpg", i / 4, i % 4);
+    std::snprintf(oxford, sizeof(oxford), "oxford/images/%s_%06d.jpg", i < 4 ? "a" : "b", i % 4);
+    for (const char* target : {holidays, oxford}) {
+      fs::create_directories(fs::path(dir.file(target)).parent_path());
+      fs::copy_file(test::DataPath(source), dir.file(target));
+    }
+  }
+  // Query a_1: the whole of a_000000 (640x480; the box overhangs by half a pixel, as Oxford's
+  // real-valued boxes may); query b_1: the left half of b_000001.
+  WriteText(dir.file("oxford/gt/a_1_query.txt"), "oxc1_a_000000 0 0 640.5 480\n");
+  WriteText(dir.file("oxford/gt/a_1_good.txt"), "a_000000\na_000001\n");
+  WriteText(dir.file("oxford/gt/a_1_ok.txt"), "a_000002\n");
+  WriteText(dir.file("oxford/gt/a_1_junk.txt"), "a_000003\n");
+  WriteText(dir.file("oxford/gt/b_1_query.txt"), "oxc1_b_000001 0 0 320 480\n");
+  WriteText(dir.file("oxford/gt/b_1_good.txt"), "b_000000\nb_000001\nb_000002\nb_000003\n");
+  WriteText(dir.file("oxford/gt/b_1_ok.txt"), "");
+  WriteText(dir.file("oxford/gt/b_1_junk.txt"), "");
+  WriteText(dir.file("bench.yaml"),
+            "datasets:\n"
+            "  - {name: holidays8, type: holidays, images: holidays}\n"
+            "  - {name: oxford8, type: oxford, images: oxford/images, gt: oxford/gt}\n"
+            "methods: [hashbow, hbst]\n"
+            "features: [{type: orb, num_features: 500}]\n");
+  const test::CliOutcome o = test::RunCli("benchmark --config " + dir.file("bench.yaml") + " --out " + dir.file("out"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const std::vector<Row> rows = ReadRows(dir.file("out/benchmark.csv"));
+  ASSERT_EQ(rows.size(), 4u);
+  for (const Row& r : rows) {
+    ASSERT_EQ(r.at("status"), "ok") << r.at("error");
+    EXPECT_EQ(r.at("queries"), "2");
+    EXPECT_EQ(r.at("map_definition"), "oxford_trapezoid");
+    EXPECT_EQ(r.at("map"), r.at("map_oxford"));
+    if (r.at("dataset") == "oxford8") {
+      // a_1's region is its whole image, which is in the database and relevant: the index returns
+      // it first (score 1), so at least that query is right at rank 1.
+      EXPECT_GE(std::stod(r.at("recall_at_1")), 0.5) << r.at("method");
+    }
+  }
+}
+
 TEST(BenchmarkCli, ABadConfigurationListsEveryProblemWithItsLine) {
   TempDir dir;
   WriteText(dir.file("bench.yaml"),
@@ -143,6 +193,15 @@ TEST(BenchmarkCli, ABadConfigurationListsEveryProblemWithItsLine) {
   EXPECT_NE(o.output.find("line 3: methods[1]"), std::string::npos) << o.output;
   EXPECT_NE(o.output.find("bow_tree"), std::string::npos) << o.output;
   EXPECT_EQ(test::RunCli("benchmark --config " + dir.file("bench.yaml")).exit_code, 2);  // no --out
+  // An index key of a method: refused with the file, before any work.
+  WriteText(dir.file("bench.yaml"),
+            "datasets: [{name: a, type: ukbench, images: " + test::DataPath("ukbench") + "}]\n"
+            "methods: [{name: h, method: hashbow, set: [index.hashbow.bitz=12]}]\n"
+            "features: [orb]\n");
+  const test::CliOutcome key = test::RunCli("benchmark --config " + dir.file("bench.yaml") + " --out " + dir.file("out"));
+  EXPECT_EQ(key.exit_code, 1) << key.output;
+  EXPECT_NE(key.output.find("index.hashbow.bitz"), std::string::npos) << key.output;
+  EXPECT_EQ(key.output.find("dataset a ("), std::string::npos) << key.output;  // no dataset started
   const test::CliOutcome missing = test::RunCli("benchmark --config " + dir.file("none.yaml") + " --out " + dir.file("out"));
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.output.find(dir.file("none.yaml")), std::string::npos) << missing.output;

@@ -5,6 +5,7 @@
 #include <iostream>
 #include <numeric>
 
+#include "loopdetect/config.h"
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/core/timing.h"
 #include "loopdetect/dataset.h"
@@ -114,7 +115,17 @@ int RunBenchmark(const BenchmarkArgs& args) {
   if (ec) throw IoError(args.out + ": cannot create the output folder: " + ec.message());
   // Every method's index configuration first: a bad index.* key is the file's error, not a cell's.
   std::vector<RunConfig> method_configs;
-  for (const BenchmarkMethod& m : config.methods) method_configs.push_back(RetrievalIndexConfig(m.method, m.sets, args.config + " (" + m.name + ")"));
+  {
+    std::vector<std::string> problems;
+    for (const BenchmarkMethod& m : config.methods) {
+      try {
+        method_configs.push_back(RetrievalIndexConfig(m.method, m.sets, "method " + m.name + ":"));
+      } catch (const Error& e) {
+        problems.push_back(e.what());
+      }
+    }
+    if (!problems.empty()) throw ConfigError(args.config, problems);
+  }
   const std::size_t cells = config.datasets.size() * config.features.size() * config.methods.size();
   std::size_t cell = 0;
   std::vector<BenchmarkRow> rows;
