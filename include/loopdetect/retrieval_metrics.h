@@ -12,7 +12,7 @@
 namespace loopdetect {
 
 // Two definitions of average precision are used by the benchmarks; they differ on the same
-// ranking (bad, good, good with 2 relevant: 7/12 here, 5/12 for Oxford's), so both are kept.
+// ranking ([bad, good, good] with 2 relevant: 7/12 by the first, 5/12 by Oxford's), so both are kept.
 //
 // AveragePrecision, "mean precision at the hits" (non-interpolated AP, TREC's):
 // (1 / num_relevant) * sum over the ranks r (1-based) that hold a relevant
