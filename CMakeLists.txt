@@ -101,7 +101,7 @@ if(LOOPDETECT_BUILD_TOOLS)
   file(GLOB LOOPDETECT_TOOL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/*.cc)
   list(REMOVE_ITEM LOOPDETECT_TOOL_SOURCES ${PROJECT_SOURCE_DIR}/tools/main.cc)
   add_library(loopdetect_commands STATIC ${LOOPDETECT_TOOL_SOURCES})
-  target_link_libraries(loopdetect_commands PUBLIC loopdetect CLI11::CLI11 Threads::Threads)
+  target_link_libraries(loopdetect_commands PUBLIC loopdetect CLI11::CLI11 yaml-cpp Threads::Threads)  # yaml-cpp: the benchmark configuration
   target_include_directories(loopdetect_commands PUBLIC ${PROJECT_SOURCE_DIR})
   target_compile_options(loopdetect_commands PRIVATE ${LOOPDETECT_WARNINGS})
   add_executable(loopdetect_cli ${PROJECT_SOURCE_DIR}/tools/main.cc)
