@@ -257,7 +257,17 @@ void BindResult(py::module_& m) {
       .def_property_readonly("matches", [](const Result& x) { return x.r.verification.num_matches; })
       .def_property_readonly("features", [](const Result& x) { return x.r.num_features; })
       .def_property_readonly("flow_px", [](const Result& x) { return x.r.inlier_flow_px; })
+      .def_property_readonly("query_id", [](const Result& x) { return x.r.query_id; }, "the caller's keyframe id (-1 for query())")
+      .def_property_readonly("match_id", [](const Result& x) { return x.r.status == DetectionStatus::kLoop ? x.r.match_id : KeyframeId{-1}; },
+                             "the match's keyframe id (-1 unless a loop)")
       .def_property_readonly("has_pose", [](const Result& x) { return x.r.verification.has_pose; })
+      .def_property_readonly("pose_covariance", [](const Result& x) -> py::object {
+             if (!x.r.verification.has_pose_covariance) return py::none();
+             py::array_t<double> a({5, 5});
+             for (int i = 0; i < 5; ++i)
+               for (int j = 0; j < 5; ++j) a.mutable_at(i, j) = x.r.verification.pose_covariance(i, j);
+             return std::move(a);
+           }, "5x5 covariance of (rotation vector, translation-direction tangent), see geometric_verification.h; None without")
       .def_property_readonly("rotation", [](const Result& x) { return MatrixArray(x.r.verification.rotation); },
                              "3x3 R, query to match camera: X_match = R X_query + s t")
       .def_property_readonly("translation", [](const Result& x) { return VectorArray(x.r.verification.translation); },
@@ -441,6 +451,32 @@ class Detector {
     return Result{detector_.Process(std::move(features), timestamp_s)};
   }
 
+  // The embedding calls (caller keyframe ids, add-only, query-only): features as in
+  // process_features.
+  Result ProcessKeyframe(KeyframeId id, const py::object& keypoints, const py::object& descriptors, double timestamp_s,
+                         const std::optional<std::pair<int, int>>& image_size) {
+    Features features = FeaturesOf(keypoints, descriptors, image_size ? image_size->first : 0, image_size ? image_size->second : 0);
+    py::gil_scoped_release release;
+    return Result{detector_.ProcessKeyframe(id, std::move(features), timestamp_s)};
+  }
+  void AddKeyframe(KeyframeId id, const py::object& keypoints, const py::object& descriptors, double timestamp_s,
+                   const std::optional<std::pair<int, int>>& image_size) {
+    Features features = FeaturesOf(keypoints, descriptors, image_size ? image_size->first : 0, image_size ? image_size->second : 0);
+    py::gil_scoped_release release;
+    detector_.AddKeyframe(id, std::move(features), timestamp_s);
+  }
+  Result Query(const py::object& keypoints, const py::object& descriptors, double timestamp_s,
+               const std::optional<std::pair<int, int>>& image_size) const {
+    const Features features = FeaturesOf(keypoints, descriptors, image_size ? image_size->first : 0, image_size ? image_size->second : 0);
+    py::gil_scoped_release release;
+    return Result{detector_.Query(features, timestamp_s)};
+  }
+  std::int64_t FrameOfKeyframe(KeyframeId id) const { return detector_.FrameOfKeyframe(id); }
+  KeyframeId KeyframeIdOf(std::int64_t frame) const {
+    if (frame < 0 || static_cast<std::size_t>(frame) >= num_frames()) throw py::index_error("no frame " + std::to_string(frame));
+    return detector_.keyframe_id(static_cast<FrameId>(frame));
+  }
+
   void Save(const std::string& path) const {
     py::gil_scoped_release release;
     detector_.Save(path);
@@ -483,7 +519,16 @@ void BindDetector(py::module_& m) {
                   "intrinsics"_a = py::none(),
                   "A detector saved by save(), with the configuration it was made with (a checkpoint of another "
                   "index or vocabulary is refused: FormatError)")
-      // Frame by frame. (The keyframe calls of LoopDetector go here when it has them.)
+      // Keyframes with the caller's ids, add-only and query-only (LoopDetector's embedding API).
+      .def("process_keyframe", &Detector::ProcessKeyframe, "id"_a, "keypoints"_a, "descriptors"_a, "timestamp_s"_a,
+           "image_size"_a = py::none(), "Query, then add the keyframe with the caller's id (unique, >= 0)")
+      .def("add_keyframe", &Detector::AddKeyframe, "id"_a, "keypoints"_a, "descriptors"_a, "timestamp_s"_a,
+           "image_size"_a = py::none(), "Add without querying (its result status is 'not_queried')")
+      .def("query", &Detector::Query, "keypoints"_a, "descriptors"_a, "timestamp_s"_a, "image_size"_a = py::none(),
+           "The decision process_features would take now; changes nothing (confirm_window does not apply)")
+      .def("frame_of_keyframe", &Detector::FrameOfKeyframe, "id"_a, "The frame number of keyframe `id`, -1 if unknown")
+      .def("keyframe_id", &Detector::KeyframeIdOf, "frame"_a, "The keyframe id of frame number `frame`")
+      // Frame by frame.
       .def("process", &Detector::Process, "image"_a, "timestamp_s"_a,
            "Extracts ORB features of a uint8 (H, W) grey or (H, W, 3) BGR image and decides (the GIL is released). "
            "Timestamps must not decrease.")
