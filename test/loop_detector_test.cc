@@ -211,7 +211,7 @@ TEST(LoopDetector, CheckpointsWithImpossibleStatesAreRefused) {
   // = 193 + d + r: the window.
   std::size_t r = 8;
   for (const auto& [key, value] : internal::RecordOptions(options, {}, std::nullopt)) r += 16 + key.size() + value.size();
-  const std::size_t d = 8 + VocabularyTreeIndex(vocabulary, 1).Description().size() + r;
+  const std::size_t d = 8 + VocabularyTreeIndex(vocabulary, 1).Description().size() + r + 1;  // + the features flag
   const std::int32_t huge = 0x7fffffff;
   EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(193 + d, &huge, 4), vocabulary, options); },
                                             {"invalid temporal window state"}));

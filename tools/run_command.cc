@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <condition_variable>
 #include <cstdio>
@@ -111,10 +112,12 @@ void CheckCheckpointMatchesDataset(const std::string& path, const LoopDetector& 
 }
 
 void SaveCheckpoint(const std::string& out, const std::string& config_yaml, const LoopDetector& detector,
-                    const Dataset& dataset, const std::vector<DetectionResult>& results) {
+                    const Dataset& dataset, const std::vector<DetectionResult>& results, bool compact) {
   // The configuration first: --resume checks that it continues the same one.
   internal::WriteFileAtomically(out + "/config.yaml", config_yaml);
-  detector.Save(out + "/checkpoint.ldck");  // then: loops.csv is rebuilt from it on --resume
+  CheckpointOptions checkpoint;
+  checkpoint.store_features = !compact;
+  detector.Save(out + "/checkpoint.ldck", checkpoint);  // then: loops.csv is rebuilt from it on --resume
   WritePerFrameOutputs(out, dataset, results);
 }
 
@@ -166,8 +169,16 @@ RunResult RunSequence(const RunRequest& args, std::ostream* summary) {
 
   std::optional<LoopDetector> detector;
   if (args.resume) {
+    // A compact checkpoint has no features: the cache's, or extracted again from the images
+    // (deterministic; Load checks each frame against the saved hash).
+    const FeatureExtractor extractor(config.features);
+    const FeatureSource features = [&](FrameId f) {
+      return cached ? (*cached)[f] : extractor.Extract(dataset.LoadImage(f));
+    };
+    const auto start = std::chrono::steady_clock::now();
     detector.emplace(LoopDetector::Load(checkpoint, MakeRunIndex(config, vocabulary), config.detector, config.features,
-                                        dataset.intrinsics()));
+                                        dataset.intrinsics(), features));
+    std::cerr << "resume: checkpoint loaded in " << internal::SecondsSince(start) << " s\n";
     CheckCheckpointMatchesDataset(checkpoint, *detector, dataset);
     std::cerr << "resume: " << detector->num_frames() << " frames from " << checkpoint << ", continuing at frame "
               << detector->num_frames() << " of " << dataset.size() << "\n";
@@ -195,7 +206,7 @@ RunResult RunSequence(const RunRequest& args, std::ostream* summary) {
       bar.Update(i + 1);
       if (args.checkpoint_every > 0 && (i + 1) % static_cast<std::size_t>(args.checkpoint_every) == 0 && i + 1 < dataset.size()) {
         save_vocabulary();
-        SaveCheckpoint(args.out, config_yaml, *detector, dataset, results);
+        SaveCheckpoint(args.out, config_yaml, *detector, dataset, results, args.compact_checkpoints);
       }
     }
     bar.Finish();
@@ -205,7 +216,7 @@ RunResult RunSequence(const RunRequest& args, std::ostream* summary) {
   if (!args.resume && args.checkpoint_every == 0) std::filesystem::remove(checkpoint);
   save_vocabulary();
   if (args.checkpoint_every > 0)  // complete: --resume has nothing left
-    SaveCheckpoint(args.out, config_yaml, *detector, dataset, results);
+    SaveCheckpoint(args.out, config_yaml, *detector, dataset, results, args.compact_checkpoints);
   const double wall_s = internal::SecondsSince(wall_start);
 
   RunOutputs outputs = WriteRunOutputs(args.out, config, dataset, results);
@@ -239,6 +250,9 @@ void AddRunCommand(CLI::App& app, Action* action) {
   run->add_option("--checkpoint-every", args->request.checkpoint_every,
                   "Every N frames save the detector to OUT/checkpoint.ldck and the partial loops.csv (atomically)")
       ->check(CLI::PositiveNumber);
+  run->add_flag("--compact-checkpoints", args->request.compact_checkpoints,
+                "Checkpoints without the frames' features (3.6x smaller on the demo); --resume extracts them again from "
+                "the images (or reads the --cache) and checks them against the saved hashes");
   run->add_flag("--resume", args->request.resume,
                 "Continue an interrupted run from OUT/checkpoint.ldck (same configuration; loops.csv as if never stopped)");
   run->callback([action, args] { *action = [args] { return RunDetector(*args); }; });

@@ -19,6 +19,7 @@ struct RunRequest {
   std::string cache;                   // feature / vocabulary cache folder; empty = none
   int checkpoint_every = 0;            // frames between checkpoints; 0 = none
   bool resume = false;                 // continue from OUT/checkpoint.ldck
+  bool compact_checkpoints = false;    // checkpoints without features (resume re-extracts or reads the cache)
 };
 
 struct RunResult {

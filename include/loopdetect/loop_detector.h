@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <shared_mutex>
@@ -219,6 +220,19 @@ struct DetectorStats {
   std::size_t postings = 0;
 };
 
+struct CheckpointOptions {
+  // Keep every frame's features in the file (self-contained). Off: only a hash of each frame's
+  // features; Load() then needs a FeatureSource that gives them again (the SLAM system's own
+  // store, a feature cache, or extraction from the images with the same options: ORB extraction
+  // is deterministic), and refuses features that differ from the saved hash. Features are most
+  // of a checkpoint (3.6x smaller without them on the demo).
+  bool store_features = true;
+};
+
+// The features of frame `frame` (0-based, the detector's frame numbers), for Load() of a
+// checkpoint saved without them.
+using FeatureSource = std::function<Features(FrameId frame)>;
+
 // Memo for replaying the same frames with many decision settings (loopdetect sweep); see
 // UseReplayCache(). Opaque outside the library.
 class ReplayCache;
@@ -291,14 +305,19 @@ class LoopDetector {
   // vocabulary) or with other decision options (detector, verification, feature extraction,
   // intrinsics; not verification.num_threads): FormatError naming the file, the fields and both
   // values. SavedOptions() reads them back, as "key=value" lines (the YAML keys of the config).
-  void Save(const std::string& path) const;
+  void Save(const std::string& path, const CheckpointOptions& checkpoint = {}) const;
+  // `features` is needed for a checkpoint saved without features (FormatError otherwise) and
+  // ignored for one with them.
   static LoopDetector Load(const std::string& path, std::shared_ptr<const Vocabulary> vocabulary,
                            const LoopDetectorOptions& options, const FeatureExtractorOptions& feature_options = {},
-                           std::optional<CameraIntrinsics> intrinsics = std::nullopt);
+                           std::optional<CameraIntrinsics> intrinsics = std::nullopt, const FeatureSource& features = nullptr);
   // ... into `index` (empty, made with the options of the saved one).
   static LoopDetector Load(const std::string& path, std::unique_ptr<PlaceIndex> index, const LoopDetectorOptions& options,
                            const FeatureExtractorOptions& feature_options = {},
-                           std::optional<CameraIntrinsics> intrinsics = std::nullopt);
+                           std::optional<CameraIntrinsics> intrinsics = std::nullopt, const FeatureSource& features = nullptr);
+  // True when the checkpoint at `path` holds its frames' features (FormatError / IoError for a
+  // file that is no checkpoint).
+  static bool CheckpointHasFeatures(const std::string& path);
 
   static std::vector<std::pair<std::string, std::string>> SavedOptions(const std::string& path);
 

@@ -19,7 +19,8 @@ namespace {
 const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
 // 2: DetectionResult::confirmed_frame, neighbour_inlier_ratio; 3: odometry, localisation fields;
 // 4: any place index, led by its description; neighbour_inlier_ratio gone with its option;
-// 5: the options that made it, keyframe ids, DetectionResult::query_id / match_id
+// 5: the options that made it, keyframe ids, DetectionResult::query_id / match_id, features
+//    optional (a flag; without them each frame has its feature count and hash)
 constexpr std::uint32_t kCheckpointVersion = 5;
 
 static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
@@ -171,7 +172,21 @@ internal::OptionRecord ReadOptionRecord(internal::BinaryReader* in) {
   return record;
 }
 
+// What a checkpoint without features keeps of each frame's: every byte of keypoints and
+// descriptors, hashed.
+std::uint64_t FeatureHash(const Features& f) {
+  const std::uint64_t k = internal::Hash64(f.keypoints.data(), f.keypoints.size() * sizeof(Keypoint));
+  return internal::Hash64(f.descriptors.data(), f.descriptors.size() * sizeof(Descriptor256), k);
+}
+
 }  // namespace
+
+bool LoopDetector::CheckpointHasFeatures(const std::string& path) {
+  const std::string content = internal::ReadFile(path);
+  internal::BinaryReader in = internal::OpenSealedFile(content, path, kCheckpointMagic, kCheckpointVersion, "checkpoint");
+  ReadOptionRecord(&in);
+  return in.Get<std::uint8_t>() != 0;
+}
 
 std::vector<std::pair<std::string, std::string>> LoopDetector::SavedOptions(const std::string& path) {
   const std::string content = internal::ReadFile(path);
@@ -179,7 +194,7 @@ std::vector<std::pair<std::string, std::string>> LoopDetector::SavedOptions(cons
   return ReadOptionRecord(&in);
 }
 
-void LoopDetector::Save(const std::string& path) const {
+void LoopDetector::Save(const std::string& path, const CheckpointOptions& checkpoint) const {
   const Impl& d = *impl_;
   internal::BinaryWriter out;
   const internal::OptionRecord record = internal::RecordOptions(d.options, d.extractor.options(), d.intrinsics);
@@ -188,6 +203,7 @@ void LoopDetector::Save(const std::string& path) const {
     out.PutString(key);
     out.PutString(value);
   }
+  out.Put<std::uint8_t>(checkpoint.store_features);
   d.index->Serialize(&out);
   out.Put<std::uint64_t>(d.frame_features.size());
   for (std::size_t f = 0; f < d.frame_features.size(); ++f) {
@@ -195,8 +211,13 @@ void LoopDetector::Save(const std::string& path) const {
     out.Put<std::int64_t>(d.keyframe_ids[f]);
     out.Put<std::int32_t>(d.frame_features[f].image_width);
     out.Put<std::int32_t>(d.frame_features[f].image_height);
-    out.PutVector(d.frame_features[f].keypoints);
-    out.PutVector(d.frame_features[f].descriptors);
+    if (checkpoint.store_features) {
+      out.PutVector(d.frame_features[f].keypoints);
+      out.PutVector(d.frame_features[f].descriptors);
+    } else {
+      out.Put<std::uint64_t>(d.frame_features[f].size());
+      out.Put<std::uint64_t>(FeatureHash(d.frame_features[f]));
+    }
     const std::optional<OdometryPose>& odometry = d.odometry[f];
     out.Put<std::uint8_t>(odometry.has_value());
     const OdometryPose pose = odometry.value_or(OdometryPose{});
@@ -223,12 +244,13 @@ void LoopDetector::Save(const std::string& path) const {
 
 LoopDetector LoopDetector::Load(const std::string& path, std::shared_ptr<const Vocabulary> vocabulary,
                                 const LoopDetectorOptions& options, const FeatureExtractorOptions& feature_options,
-                                std::optional<CameraIntrinsics> intrinsics) {
-  return Load(path, internal::MakeTreeIndex(std::move(vocabulary), options), options, feature_options, intrinsics);
+                                std::optional<CameraIntrinsics> intrinsics, const FeatureSource& features) {
+  return Load(path, internal::MakeTreeIndex(std::move(vocabulary), options), options, feature_options, intrinsics, features);
 }
 
 LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIndex> index, const LoopDetectorOptions& options,
-                                const FeatureExtractorOptions& feature_options, std::optional<CameraIntrinsics> intrinsics) {
+                                const FeatureExtractorOptions& feature_options, std::optional<CameraIntrinsics> intrinsics,
+                                const FeatureSource& source) {
   const std::string content = internal::ReadFile(path);
   internal::BinaryReader in = internal::OpenSealedFile(content, path, kCheckpointMagic, kCheckpointVersion, "checkpoint");
   LoopDetector detector(std::move(index), options, feature_options, intrinsics);
@@ -236,6 +258,10 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
   const std::string diff =
       internal::DiffOptions(ReadOptionRecord(&in), internal::RecordOptions(d.options, d.extractor.options(), d.intrinsics));
   if (!diff.empty()) throw FormatError(path + ": checkpoint made with other options (" + diff + ")");
+  const std::uint8_t stored = in.Get<std::uint8_t>();
+  if (stored > 1) in.Fail("invalid features flag");
+  if (!stored && !source)
+    throw FormatError(path + ": checkpoint saved without features: loading it needs a FeatureSource that gives them");
   d.index->Deserialize(&in);
   const auto* tree = dynamic_cast<const VocabularyTreeIndex*>(d.index.get());
   const auto frames = in.Get<std::uint64_t>();
@@ -247,11 +273,23 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
     if (id < 0 || !d.frame_of_keyframe.emplace(id, static_cast<FrameId>(f)).second)
       in.Fail("frame " + std::to_string(f) + ": keyframe id " + std::to_string(id) + " is negative or taken");
     d.keyframe_ids.push_back(id);
+    const std::int32_t width = in.Get<std::int32_t>();
+    const std::int32_t height = in.Get<std::int32_t>();
     Features features;
-    features.image_width = in.Get<std::int32_t>();
-    features.image_height = in.Get<std::int32_t>();
-    features.keypoints = in.GetVector<Keypoint>();
-    features.descriptors = in.GetVector<Descriptor256>();
+    if (stored) {
+      features.keypoints = in.GetVector<Keypoint>();
+      features.descriptors = in.GetVector<Descriptor256>();
+    } else {
+      const auto count = in.Get<std::uint64_t>();
+      const auto hash = in.Get<std::uint64_t>();
+      features = source(static_cast<FrameId>(f));
+      if (features.size() != count || FeatureHash(features) != hash)
+        throw FormatError(path + ": frame " + std::to_string(f) + ": the features given differ from the saved ones (" +
+                          std::to_string(features.size()) + " features given, " + std::to_string(count) +
+                          " saved, or another hash): another image or other extraction options");
+    }
+    features.image_width = width;
+    features.image_height = height;
     if (features.keypoints.size() != features.descriptors.size()) in.Fail("frame " + std::to_string(f) + ": keypoints and descriptors differ in number");
     for (std::uint32_t i : d.index->Groups(static_cast<FrameId>(f)).feature_indices)
       if (i >= features.size()) in.Fail("frame " + std::to_string(f) + ": direct index names a missing feature");
