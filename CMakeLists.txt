@@ -20,7 +20,16 @@ set(LOOPDETECT_SANITIZE "" CACHE STRING "Sanitizer build: address (ASan + UBSan)
 set_property(CACHE LOOPDETECT_SANITIZE PROPERTY STRINGS "" address thread)
 option(LOOPDETECT_FUZZ "Build the libFuzzer targets in test/fuzz/ (clang, -fsanitize=fuzzer,address,undefined)" OFF)
 
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio)
+# The library and the CLI link only the OpenCV modules below; imgcodecs and videoio (~140 and
+# ~244 shared libraries on Debian: GDAL, GStreamer, FFmpeg) cost every process ~0.3 s at start,
+# so only the loopdetect_cv_io module links them and the library dlopens it when a file needs it
+# (video, image formats other than PNG / JPEG, which libpng / libjpeg decode).
+set(LOOPDETECT_OPENCV_LINKED core imgproc features2d calib3d)
+find_package(OpenCV REQUIRED COMPONENTS ${LOOPDETECT_OPENCV_LINKED} imgcodecs videoio)
+set(LOOPDETECT_OPENCV_LIBS opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
+set(LOOPDETECT_OPENCV_IO_LIBS opencv_imgcodecs opencv_videoio)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(yaml-cpp REQUIRED)
@@ -58,15 +67,31 @@ check_cxx_compiler_flag(-mpopcnt LOOPDETECT_HAS_MPOPCNT)
 
 # Library: one folder per pipeline stage under loopdetect/, public headers in include/loopdetect/.
 file(GLOB_RECURSE LOOPDETECT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/loopdetect/*.cc)
+list(FILTER LOOPDETECT_SOURCES EXCLUDE REGEX "/loopdetect/cv_io/module\\.cc$")
 add_library(loopdetect ${LOOPDETECT_SOURCES})
 add_library(loopdetect::loopdetect ALIAS loopdetect)
 target_include_directories(loopdetect
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(loopdetect
-  PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE Ceres::ceres yaml-cpp Threads::Threads ZLIB::ZLIB)
+  PUBLIC Eigen3::Eigen ${LOOPDETECT_OPENCV_LIBS}
+  PRIVATE Ceres::ceres yaml-cpp Threads::Threads ZLIB::ZLIB PNG::PNG JPEG::JPEG ${CMAKE_DL_LIBS})
 target_include_directories(loopdetect SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+include(GNUInstallDirs)
+# Where loopdetect/cv_io/cv_io.cc looks for the module besides next to the executable (on that
+# file only: the other objects keep their flags, and their ccache entries).
+set_source_files_properties(${PROJECT_SOURCE_DIR}/loopdetect/cv_io/cv_io.cc PROPERTIES COMPILE_DEFINITIONS
+  "LOOPDETECT_CV_IO_INSTALL_PATH=\"${CMAKE_INSTALL_FULL_LIBDIR}/loopdetect/loopdetect_cv_io.so\";LOOPDETECT_CV_IO_LIBDIR=\"${CMAKE_INSTALL_LIBDIR}\"")
+
+# The OpenCV image / video I/O module (loopdetect/cv_io/cv_io.h), next to the CLI and the tests.
+add_library(loopdetect_cv_io MODULE ${PROJECT_SOURCE_DIR}/loopdetect/cv_io/module.cc)
+set_target_properties(loopdetect_cv_io PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+target_include_directories(loopdetect_cv_io PRIVATE ${PROJECT_SOURCE_DIR})
+target_include_directories(loopdetect_cv_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(loopdetect_cv_io PRIVATE ${LOOPDETECT_OPENCV_IO_LIBS} opencv_core)
+target_compile_options(loopdetect_cv_io PRIVATE ${LOOPDETECT_WARNINGS})
+add_dependencies(loopdetect loopdetect_cv_io)  # whatever links the library can load it
+install(TARGETS loopdetect_cv_io LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/loopdetect)
 target_compile_options(loopdetect PRIVATE ${LOOPDETECT_WARNINGS})
 if(LOOPDETECT_HAS_MPOPCNT)
   target_compile_options(loopdetect PRIVATE -mpopcnt)
@@ -94,7 +119,9 @@ if(LOOPDETECT_BUILD_TESTS)
   find_package(GTest REQUIRED)
   function(loopdetect_test_executable name)
     add_executable(${name} ${ARGN})
-    target_link_libraries(${name} PRIVATE loopdetect GTest::gtest GTest::gtest_main Threads::Threads)
+    # imgcodecs / videoio: the tests write fixture images and videos, and cv::imread is the oracle
+    # of the PNG / JPEG decoder.
+    target_link_libraries(${name} PRIVATE loopdetect GTest::gtest GTest::gtest_main Threads::Threads ${LOOPDETECT_OPENCV_IO_LIBS} PNG::PNG)
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
     target_compile_options(${name} PRIVATE ${LOOPDETECT_WARNINGS})
     target_compile_definitions(${name} PRIVATE
@@ -134,7 +161,7 @@ if(LOOPDETECT_FUZZ)
   foreach(source ${LOOPDETECT_FUZZ_SOURCES})
     get_filename_component(name ${source} NAME_WE)
     add_executable(${name} ${source})
-    target_link_libraries(${name} PRIVATE loopdetect)
+    target_link_libraries(${name} PRIVATE loopdetect opencv_imgcodecs)  # some write fixture images
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
     target_compile_options(${name} PRIVATE ${LOOPDETECT_WARNINGS})
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
@@ -151,7 +178,6 @@ if(LOOPDETECT_FUZZ)
 endif()
 
 # Installation + exported package so that find_package(loopdetect) works for a SLAM project.
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS loopdetect EXPORT loopdetectTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

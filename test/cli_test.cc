@@ -53,6 +53,36 @@ TEST(Cli, VocabTrainConvertAndInfoAgree) {
   EXPECT_NE(a.output.find("k: 6\n"), std::string::npos);
 }
 
+// `vocab info` reads a .ldv file's header only (fast on 1M words) and says that the checksum is
+// not verified; --full loads it. A flipped payload byte shows the difference.
+TEST(Cli, VocabInfoReadsTheHeaderAndSaysTheChecksumIsNotVerified) {
+  test::TempDir dir;
+  Outcome o = RunCli("vocab train --images " + test::DataPath("ukbench") + " --k 5 --levels 2 --seed 1 --out " + dir.file("v.ldv"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const Outcome header = RunCli("vocab info " + dir.file("v.ldv"));
+  ASSERT_EQ(header.exit_code, 0) << header.output;
+  EXPECT_NE(header.output.find("k: 5\nL: 2\n"), std::string::npos) << header.output;
+  EXPECT_NE(header.output.find("(stored, NOT verified)"), std::string::npos) << header.output;
+  const Outcome full = RunCli("vocab info --full " + dir.file("v.ldv"));
+  ASSERT_EQ(full.exit_code, 0) << full.output;
+  EXPECT_NE(full.output.find("integrity: file checksum verified, tree validated"), std::string::npos) << full.output;
+  auto line = [](const std::string& s, const std::string& key) { return s.substr(s.find(key), s.find('\n', s.find(key)) - s.find(key)); };
+  EXPECT_EQ(line(header.output, "words: "), line(full.output, "words: "));
+  EXPECT_EQ(line(header.output, "nodes: "), line(full.output, "nodes: "));
+  std::string bytes = Slurp(dir.file("v.ldv"));
+  bytes[64 + 5] ^= 0x10;  // a descriptor bit of the root, inside the checksummed payload
+  std::ofstream(dir.file("v.ldv"), std::ios::binary | std::ios::trunc) << bytes;
+  EXPECT_EQ(RunCli("vocab info " + dir.file("v.ldv")).exit_code, 0);
+  const Outcome corrupt = RunCli("vocab info --full " + dir.file("v.ldv"));
+  EXPECT_EQ(corrupt.exit_code, 1);
+  EXPECT_NE(corrupt.output.find("checksum mismatch"), std::string::npos) << corrupt.output;
+  // A header that disagrees with the file size is caught without --full.
+  std::ofstream(dir.file("v.ldv"), std::ios::binary | std::ios::trunc) << bytes.substr(0, bytes.size() - 9);
+  const Outcome cut = RunCli("vocab info " + dir.file("v.ldv"));
+  EXPECT_EQ(cut.exit_code, 1);
+  EXPECT_NE(cut.output.find("does not match the file size"), std::string::npos) << cut.output;
+}
+
 TEST(Cli, RunOnTheShippedDemoWritesLoopsMetricsAndTiming) {
   test::TempDir dir;
   const Outcome o = RunCli("run --config " + kSource + "/config/sample.yaml --dataset-root " + kSource +

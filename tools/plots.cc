@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/features/image_decode.h"
 #include "tools/text_format.h"
 
 namespace loopdetect::cli {
@@ -22,9 +22,13 @@ void Text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.5, 
 }
 
 void WritePng(const std::string& path, const cv::Mat& img) {
-  std::vector<unsigned char> bytes;
-  if (!cv::imencode(".png", img, bytes)) throw IoError(path + ": PNG encoding failed");
-  internal::WriteFileAtomically(path, std::string(bytes.begin(), bytes.end()));
+  std::string bytes;
+  try {
+    bytes = internal::EncodePng(img);  // libpng: the CLI does not link OpenCV's imgcodecs
+  } catch (const IoError& e) {
+    throw IoError(path + ": " + e.what());
+  }
+  internal::WriteFileAtomically(path, bytes);
 }
 
 // A "nice" tick step (1, 2 or 5 x 10^n) giving about `target` ticks over `range`.

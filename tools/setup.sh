@@ -4,6 +4,7 @@
 set -euo pipefail
 packages=(build-essential cmake pkg-config libopencv-dev libeigen3-dev libceres-dev libyaml-cpp-dev
           libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev zlib1g-dev
+          libpng-dev libjpeg62-turbo-dev  # PNG / JPEG decoded without OpenCV's imgcodecs (fast start-up)
           clang-14 libclang-rt-14-dev)  # libFuzzer and sanitizer runtimes for tools/fuzz.sh
 missing=()
 for p in "${packages[@]}"; do

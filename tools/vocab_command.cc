@@ -1,5 +1,7 @@
 // loopdetect vocab train | convert | info
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <iostream>
 #include <thread>
 
@@ -9,6 +11,7 @@
 #include "loopdetect/hashbow_index.h"
 #include "loopdetect/features.h"
 #include "loopdetect/vocabulary.h"
+#include "loopdetect/vocabulary/vocabulary_access.h"
 #include "tools/commands.h"
 #include "tools/image_list.h"
 #include "tools/progress_bar.h"
@@ -127,12 +130,37 @@ int RunHashBowBits(const TrainArgs& args) {
   return kExitOk;
 }
 
-int RunInfo(const std::string& path) {
+std::string Hex(std::uint64_t x) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(x));
+  return text;
+}
+
+// A binary vocabulary's header only: on a 1M-word file, loading it (reading and hashing 63 MB,
+// validating the tree) takes several times the CLI's start-up. `full` loads any format.
+int RunInfo(const std::string& path, bool full) {
+  char magic[sizeof(internal::kVocabularyMagic)] = {};
+  std::ifstream(path, std::ios::binary).read(magic, sizeof(magic));
+  if (!full && std::memcmp(magic, internal::kVocabularyMagic, sizeof(magic)) == 0) {
+    const internal::BinaryVocabularyHeader h = internal::ReadBinaryVocabularyHeader(path);
+    std::cout << "file: " << path << "\n"
+              << "format: ldv version " << h.version << "\n"
+              << "k: " << h.branching << "\n"
+              << "L: " << h.levels << "\n"
+              << "words: " << h.num_words << "\n"
+              << "nodes: " << h.num_nodes << "\n"
+              << "weighting: " << ToString(h.weighting) << "\n"
+              << "scoring: " << ToString(h.scoring) << "\n"
+              << "descriptor: orb-256\n"
+              << "file_checksum: " << Hex(h.stored_checksum) << " (stored, NOT verified)\n"
+              << "integrity: header read and checked against the file size only; --full verifies the checksum, "
+                 "validates the tree and prints max_depth and the content checksum\n";
+    return kExitOk;
+  }
   const Vocabulary v = Vocabulary::Load(path);
-  char checksum[32];
-  std::snprintf(checksum, sizeof(checksum), "%016llx", static_cast<unsigned long long>(v.checksum()));
   int max_depth = 0;
   for (NodeId n = 0; n < v.num_nodes(); ++n) max_depth = std::max(max_depth, v.depth(n));
+  const bool binary = std::memcmp(magic, internal::kVocabularyMagic, sizeof(magic)) == 0;
   std::cout << "file: " << path << "\n"
             << "k: " << v.branching() << "\n"
             << "L: " << v.levels() << "\n"
@@ -142,7 +170,8 @@ int RunInfo(const std::string& path) {
             << "weighting: " << ToString(v.weighting()) << "\n"
             << "scoring: " << ToString(v.scoring()) << "\n"
             << "descriptor: orb-256\n"
-            << "checksum: " << checksum << "\n";
+            << "checksum: " << Hex(v.checksum()) << "\n"
+            << "integrity: " << (binary ? "file checksum verified, " : "") << "tree validated\n";
   return kExitOk;
 }
 
@@ -195,8 +224,12 @@ void AddVocabCommands(CLI::App& app, Action* action) {
 
   auto info_file = std::make_shared<std::string>();
   CLI::App* info = vocab->add_subcommand("info", "Print a vocabulary's parameters");
+  auto info_full = std::make_shared<bool>(false);
   info->add_option("file", *info_file, "Vocabulary file")->required();
-  info->callback([action, info_file] { *action = [info_file] { return RunInfo(*info_file); }; });
+  info->add_flag("--full", *info_full,
+                 "Load the whole vocabulary: verify the checksum, validate the tree, print max_depth and the content checksum "
+                 "(without it a .ldv file's header only is read)");
+  info->callback([action, info_file, info_full] { *action = [info_file, info_full] { return RunInfo(*info_file, *info_full); }; });
 }
 
 }  // namespace loopdetect::cli

@@ -1,32 +1,28 @@
 #include "loopdetect/dataset/video_source.h"
 
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio/registry.hpp>
 
 #include "loopdetect/errors.h"
 
 namespace loopdetect::internal {
 namespace {
 
-// Opens with FFmpeg (then OpenCV's own MJPEG reader) when FFmpeg is available: trying every
-// backend on a file none can decode makes GStreamer and the image-sequence backend log to
-// stderr, and the library does not print. Without FFmpeg, any backend.
-bool OpenCapture(const std::string& path, cv::VideoCapture* capture) {
-  if (!cv::videoio_registry::hasBackend(cv::CAP_FFMPEG)) return capture->open(path, cv::CAP_ANY);
-  return capture->open(path, cv::CAP_FFMPEG) || capture->open(path, cv::CAP_OPENCV_MJPEG);
-}
+// The library does not print: the module opens with FFmpeg (then OpenCV's own MJPEG reader)
+// when FFmpeg is there, since trying every backend on a file none can decode makes GStreamer
+// and the image-sequence backend log to stderr.
+bool OpenCapture(const std::string& path, VideoCaptureIo* capture) { return capture->Open(path); }
 
 }  // namespace
 
 VideoScan ScanVideo(const std::string& path) {
-  cv::VideoCapture capture;
-  if (!OpenCapture(path, &capture)) throw IoError(path + ": cannot open video (no installed backend decodes it)");
+  const std::unique_ptr<VideoCaptureIo> capture(CvIo().new_video_capture());
+  if (!OpenCapture(path, capture.get())) throw IoError(path + ": cannot open video (no installed backend decodes it)");
   VideoScan scan;
-  scan.fps = capture.get(cv::CAP_PROP_FPS);
+  scan.fps = capture->Fps();
   if (!(scan.fps > 0.0) || scan.fps > 1e4) scan.fps = 0.0;
   bool times_usable = true;
-  while (capture.grab()) {
-    const double t = capture.get(cv::CAP_PROP_POS_MSEC) / 1000.0;
+  while (capture->Grab()) {
+    const double t = capture->PositionMs() / 1000.0;
     if (!scan.timestamps_s.empty() && !(t > scan.timestamps_s.back())) times_usable = false;
     if (!(t >= 0.0)) times_usable = false;
     scan.timestamps_s.push_back(t);
@@ -42,31 +38,32 @@ VideoSource::VideoSource(std::string path, bool grayscale) : path_(std::move(pat
 cv::Mat VideoSource::Read(int number) {
   std::lock_guard<std::mutex> lock(mutex_);
   const std::string where = path_ + ": frame " + std::to_string(number);
-  if (!capture_.isOpened()) {
-    if (!OpenCapture(path_, &capture_)) throw IoError(path_ + ": cannot open video (no installed backend decodes it)");
+  if (!capture_) capture_.reset(CvIo().new_video_capture());
+  if (!capture_->IsOpened()) {
+    if (!OpenCapture(path_, capture_.get())) throw IoError(path_ + ": cannot open video (no installed backend decodes it)");
     next_ = 0;
   }
   if (number < next_ || number > next_ + kMaxGrabAhead) {
     ++num_seeks_;
-    if (!capture_.set(cv::CAP_PROP_POS_FRAMES, number)) {
+    if (!capture_->SeekFrame(number)) {
       // Backends that cannot seek: restart and read forward.
-      capture_.release();
-      if (!OpenCapture(path_, &capture_)) throw IoError(path_ + ": cannot reopen video");
+      capture_->Release();
+      if (!OpenCapture(path_, capture_.get())) throw IoError(path_ + ": cannot reopen video");
       next_ = 0;
     } else {
       next_ = number;
     }
   }
   while (next_ < number) {
-    if (!capture_.grab()) {
-      capture_.release();
+    if (!capture_->Grab()) {
+      capture_->Release();
       throw IoError(where + ": cannot read up to this frame (video ends at frame " + std::to_string(next_) + ")");
     }
     ++next_;
   }
   cv::Mat image;
-  if (!capture_.read(image) || image.empty()) {
-    capture_.release();  // the position is unknown now; reopen on the next call
+  if (!capture_->Read(&image) || image.empty()) {
+    capture_->Release();  // the position is unknown now; reopen on the next call
     throw IoError(where + ": cannot decode frame");
   }
   ++next_;

@@ -1,13 +1,16 @@
-// Frames of a video file through cv::VideoCapture: one scan at Open for the frame count and
+// Frames of a video file through cv::VideoCapture (in the OpenCV I/O module loaded on first use,
+// loopdetect/cv_io/cv_io.h): one scan at Open for the frame count and
 // times, then decoding on demand with sequential reads (seeking only on jumps).
 #pragma once
 
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
-#include <opencv2/videoio.hpp>
+
+#include "loopdetect/cv_io/cv_io.h"
 
 namespace loopdetect::internal {
 
@@ -40,7 +43,7 @@ class VideoSource {
   std::string path_;
   bool grayscale_;
   std::mutex mutex_;
-  cv::VideoCapture capture_;
+  std::unique_ptr<VideoCaptureIo> capture_;  // created on the first Read
   int next_ = 0;  // number of the frame the next read() returns
   int num_seeks_ = 0;
 };

@@ -9,9 +9,9 @@
 #include <cstring>
 #include <string_view>
 
-#include <opencv2/imgcodecs.hpp>
-
+#include "loopdetect/cv_io/cv_io.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/features/image_decode.h"
 
 namespace loopdetect::internal {
 namespace {
@@ -112,8 +112,22 @@ std::string ImageFileProblem(const std::string& path) {
   if (st.st_size == 0) return "empty image file";
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return std::string("cannot read the image: ") + std::strerror(errno);
-  std::string problem = cv::haveImageReader(path) ? TruncationProblem(fd, static_cast<std::size_t>(st.st_size))
-                                                  : "not a decodable image (unknown or corrupt header)";
+  std::string head;
+  const bool read = ReadAt(fd, 0, std::min<std::size_t>(static_cast<std::size_t>(st.st_size), 8), &head);
+  std::string problem;
+  if (read && DetectImageCodec(head) != ImageCodec::kOther) {
+    problem = TruncationProblem(fd, static_cast<std::size_t>(st.st_size));
+  } else {
+    // Other formats are OpenCV's (the module is loaded only now).
+    std::string why;
+    if (!CvIoAvailable(&why)) {
+      problem = "not a decodable image (not PNG or JPEG, and " + why + ")";
+    } else if (!CvIo().have_image_reader(path)) {
+      problem = "not a decodable image (unknown or corrupt header)";
+    } else {
+      problem = TruncationProblem(fd, static_cast<std::size_t>(st.st_size));
+    }
+  }
   ::close(fd);
   return problem;
 }
@@ -122,12 +136,22 @@ cv::Mat ReadImageFile(const std::string& path, int flags, const std::string& whe
   const std::string problem = ImageFileProblem(path);
   if (!problem.empty()) throw IoError(path + ": " + problem + where);
   cv::Mat image;
-  try {
-    image = cv::imread(path, flags);
-  } catch (const cv::Exception& e) {
-    throw IoError(path + ": cannot decode image" + where + ": " + e.what());
+  std::string error, head;
+  {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd >= 0) {
+      ReadAt(fd, 0, 8, &head);
+      ::close(fd);
+    }
   }
-  if (image.empty()) throw IoError(path + ": cannot decode image" + where);
+  const ImageCodec codec = DetectImageCodec(head);
+  if (codec != ImageCodec::kOther) {
+    const DecodeStatus status = DecodePngOrJpeg(path, codec, flags, &image, &error);
+    if (status == DecodeStatus::kDecoded) return image;
+    if (status == DecodeStatus::kFailed) throw IoError(path + ": cannot decode image" + where + ": " + error);
+  }
+  if (!CvIo().imread(path, flags, &image, &error))
+    throw IoError(path + ": cannot decode image" + where + (error.empty() ? std::string() : ": " + error));
   return image;
 }
 

@@ -18,7 +18,8 @@ namespace loopdetect::internal {
 // missing part grey, and only logs a warning.
 std::string ImageFileProblem(const std::string& path);
 
-// Decodes `path` with cv::imread `flags` after the checks above. IoError
+// Decodes `path` as cv::imread(path, flags) would (PNG and JPEG with libpng / libjpeg, other
+// formats through the OpenCV I/O module, loopdetect/cv_io/cv_io.h) after the checks above. IoError
 // "<path>: <problem><where>", the problem one of the above or "cannot decode image".
 cv::Mat ReadImageFile(const std::string& path, int flags, const std::string& where = "");
 

@@ -86,16 +86,21 @@ void AppendArray(std::string* out, const std::vector<T>& v) {
 
 }  // namespace
 
-Vocabulary ReadBinaryVocabulary(const std::string& path) {
-  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
-  if (!file) throw IoError(path + ": cannot open vocabulary file");
-  std::fseek(file.get(), 0, SEEK_END);
-  const long file_size = std::ftell(file.get());
-  std::fseek(file.get(), 0, SEEK_SET);
+namespace {
+
+// Opens `path`, reads its header and checks it against itself and the file size (the checks
+// that come before any allocation); `reader`, when given, hashes the header.
+Header ReadCheckedHeader(std::FILE* file, const std::string& path, Reader* reader) {
+  std::fseek(file, 0, SEEK_END);
+  const long file_size = std::ftell(file);
+  std::fseek(file, 0, SEEK_SET);
   Header h{};
   if (file_size < static_cast<long>(sizeof(Header) + 8)) throw FormatError(path + ": truncated vocabulary file (no header)");
-  Reader reader(file.get(), path);
-  reader.Read(&h, sizeof(h));
+  if (reader) {
+    reader->Read(&h, sizeof(h));
+  } else if (std::fread(&h, 1, sizeof(h), file) != sizeof(h)) {
+    throw FormatError(path + ": truncated vocabulary file");
+  }
   if (std::memcmp(h.magic, kVocabularyMagic, sizeof(h.magic)) != 0) throw FormatError(path + ": not a loopdetect vocabulary (bad magic)");
   if (h.version != kVersion)
     throw FormatError(path + ": vocabulary format version " + std::to_string(h.version) + " not supported (this build reads version " +
@@ -108,6 +113,33 @@ Vocabulary ReadBinaryVocabulary(const std::string& path) {
       h.payload_bytes != PayloadBytes(h.node_count, h.word_count) ||
       static_cast<std::uint64_t>(file_size) != sizeof(Header) + h.payload_bytes + 8)
     throw FormatError(path + ": vocabulary header does not match the file size (truncated or corrupt)");
+  return h;
+}
+
+}  // namespace
+
+BinaryVocabularyHeader ReadBinaryVocabularyHeader(const std::string& path) {
+  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
+  if (!file) throw IoError(path + ": cannot open vocabulary file");
+  const Header h = ReadCheckedHeader(file.get(), path, nullptr);
+  BinaryVocabularyHeader out;
+  out.version = static_cast<int>(h.version);
+  out.branching = static_cast<int>(h.branching);
+  out.levels = static_cast<int>(h.levels);
+  out.weighting = static_cast<WeightingType>(h.weighting);
+  out.scoring = static_cast<ScoringType>(h.scoring);
+  out.num_nodes = h.node_count;
+  out.num_words = h.word_count;
+  std::fseek(file.get(), static_cast<long>(sizeof(Header) + h.payload_bytes), SEEK_SET);
+  if (std::fread(&out.stored_checksum, 1, 8, file.get()) != 8) throw FormatError(path + ": truncated vocabulary file (no checksum)");
+  return out;
+}
+
+Vocabulary ReadBinaryVocabulary(const std::string& path) {
+  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
+  if (!file) throw IoError(path + ": cannot open vocabulary file");
+  Reader reader(file.get(), path);
+  const Header h = ReadCheckedHeader(file.get(), path, &reader);
   Vocabulary v;
   VocabularyAccess::branching(v) = static_cast<int>(h.branching);
   VocabularyAccess::levels(v) = static_cast<int>(h.levels);

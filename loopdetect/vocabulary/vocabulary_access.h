@@ -33,6 +33,23 @@ namespace loopdetect::internal {
 
 // Format readers and writers (one file each in loopdetect/vocabulary/).
 Vocabulary ReadBinaryVocabulary(const std::string& path);
+
+// What the header of a binary vocabulary (.ldv) says, read without the payload: checked against
+// itself and the file size (the checks ReadBinaryVocabulary makes before allocating), the
+// checksum read but NOT verified and the tree not validated: for `loopdetect vocab info`, which
+// on a 1M-word file would otherwise spend most of its time hashing 63 MB.
+struct BinaryVocabularyHeader {
+  int version = 0;
+  int branching = 0;
+  int levels = 0;
+  WeightingType weighting = WeightingType::kTfIdf;
+  ScoringType scoring = ScoringType::kL1;
+  std::uint64_t num_nodes = 0;
+  std::uint64_t num_words = 0;
+  std::uint64_t stored_checksum = 0;  // the trailer: Hash64 of header + payload, as stored
+};
+// IoError when the file cannot be opened, FormatError naming it when the header is bad.
+BinaryVocabularyHeader ReadBinaryVocabularyHeader(const std::string& path);
 void WriteBinaryVocabulary(const Vocabulary& vocabulary, const std::string& path);
 Vocabulary ReadOrbVocText(const std::string& path);
 void WriteOrbVocText(const Vocabulary& vocabulary, const std::string& path);
