@@ -36,19 +36,17 @@ std::string RealPath(const std::string& path) {
 std::vector<std::string> Candidates() {
   std::vector<std::string> out;
   if (const char* env = std::getenv("LOOPDETECT_CV_IO_MODULE"); env && *env) out.push_back(env);
-  // The object holding this code: the executable when the library is static, else the .so.
-  std::vector<std::string> dirs;
+  // Next to the executable, and where the install puts the module relative to it.
+  const std::string exe = RealPath("/proc/self/exe");
+  if (!exe.empty()) {
+    out.push_back(Directory(exe) + "/" + kModuleName);
+    out.push_back(Directory(exe) + "/../" LOOPDETECT_CV_IO_LIBDIR "/loopdetect/" + kModuleName);
+  }
+  // A shared libloopdetect: <libdir>/loopdetect/ beside it.
   Dl_info info{};
   if (::dladdr(&kAnchor, &info) && info.dli_fname && *info.dli_fname) {
     const std::string self = RealPath(info.dli_fname);
-    if (!self.empty()) dirs.push_back(Directory(self));
-  }
-  const std::string exe = RealPath("/proc/self/exe");
-  if (!exe.empty() && (dirs.empty() || dirs[0] != Directory(exe))) dirs.push_back(Directory(exe));
-  for (const std::string& d : dirs) {
-    out.push_back(d + "/" + kModuleName);
-    out.push_back(d + "/loopdetect/" + kModuleName);  // the .so installed in <libdir>
-    out.push_back(d + "/../" LOOPDETECT_CV_IO_LIBDIR "/loopdetect/" + kModuleName);
+    if (!self.empty() && self != exe) out.push_back(Directory(self) + "/loopdetect/" + kModuleName);
   }
   if (*LOOPDETECT_CV_IO_INSTALL_PATH) out.push_back(LOOPDETECT_CV_IO_INSTALL_PATH);
   return out;
@@ -68,8 +66,8 @@ const Loaded& Load() {
     for (const std::string& path : Candidates()) {
       void* handle = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
       if (!handle) {
-        const char* e = ::dlerror();
-        tried += "\n  " + path + ": " + (e ? e : "cannot load");
+        const char* e = ::dlerror();  // names the path
+        tried += "\n  " + (e ? std::string(e) : path + ": cannot load");
         continue;
       }
       using Entry = const CvIoFunctions* (*)();

@@ -5,8 +5,9 @@
 // libpng / libjpeg instead, and only other image formats and video files load the module.
 //
 // The module (loopdetect_cv_io.so, built from module.cc) is searched, in order, at
-// $LOOPDETECT_CV_IO_MODULE (a file path), next to the running executable, at
-// <executable dir>/../<libdir>/loopdetect/ and at the install path compiled in.
+// $LOOPDETECT_CV_IO_MODULE (a file path), next to the running executable (the build tree), at
+// <executable dir>/../<libdir>/loopdetect/ (an installed CLI, wherever the prefix), in
+// <libdir>/loopdetect/ beside a shared libloopdetect, and at the install path compiled in.
 #pragma once
 
 #include <memory>
