@@ -21,7 +21,16 @@ set(LOOPDETECT_SANITIZE "" CACHE STRING "Sanitizer build: address (ASan + UBSan)
 set_property(CACHE LOOPDETECT_SANITIZE PROPERTY STRINGS "" address thread)
 option(LOOPDETECT_FUZZ "Build the libFuzzer targets in test/fuzz/ (clang, -fsanitize=fuzzer,address,undefined)" OFF)
 
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio)
+# The library and the CLI link only the OpenCV modules below; imgcodecs and videoio (~140 and
+# ~244 shared libraries on Debian: GDAL, GStreamer, FFmpeg) cost every process ~0.3 s at start,
+# so only the loopdetect_cv_io module links them and the library dlopens it when a file needs it
+# (video, image formats other than PNG / JPEG, which libpng / libjpeg decode).
+set(LOOPDETECT_OPENCV_LINKED core imgproc features2d calib3d)
+find_package(OpenCV REQUIRED COMPONENTS ${LOOPDETECT_OPENCV_LINKED} imgcodecs videoio)
+set(LOOPDETECT_OPENCV_LIBS opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
+set(LOOPDETECT_OPENCV_IO_LIBS opencv_imgcodecs opencv_videoio)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(yaml-cpp REQUIRED)
@@ -61,19 +70,21 @@ check_cxx_compiler_flag(-mpopcnt LOOPDETECT_HAS_MPOPCNT)
 # Two parts: loopdetect::core, what a SLAM system embeds (features, vocabulary, place indexes,
 # detector, verification), and loopdetect::eval (dataset readers, config files, ground truth and
 # metrics), which needs the core; loopdetect::loopdetect is both (the CLI and the tests link it).
-set(LOOPDETECT_CORE_MODULES core database detector features index verification vocabulary)
+set(LOOPDETECT_CORE_MODULES core cv_io database detector features index verification vocabulary)
 set(LOOPDETECT_CORE_SOURCES "")
 foreach(module ${LOOPDETECT_CORE_MODULES})
   file(GLOB_RECURSE module_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/loopdetect/${module}/*.cc)
   list(APPEND LOOPDETECT_CORE_SOURCES ${module_sources})
 endforeach()
 file(GLOB_RECURSE LOOPDETECT_EVAL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/loopdetect/*.cc)
-list(REMOVE_ITEM LOOPDETECT_EVAL_SOURCES ${LOOPDETECT_CORE_SOURCES})
+# The OpenCV I/O module's own source is built apart (below), loaded at run time only.
+list(FILTER LOOPDETECT_CORE_SOURCES EXCLUDE REGEX "/loopdetect/cv_io/module\\.cc$")
+list(REMOVE_ITEM LOOPDETECT_EVAL_SOURCES ${LOOPDETECT_CORE_SOURCES} ${PROJECT_SOURCE_DIR}/loopdetect/cv_io/module.cc)
 add_library(loopdetect_core ${LOOPDETECT_CORE_SOURCES})
 add_library(loopdetect_eval ${LOOPDETECT_EVAL_SOURCES})
 target_link_libraries(loopdetect_core
-  PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE Ceres::ceres yaml-cpp Threads::Threads ZLIB::ZLIB)
+  PUBLIC Eigen3::Eigen ${LOOPDETECT_OPENCV_LIBS}
+  PRIVATE Ceres::ceres yaml-cpp Threads::Threads ZLIB::ZLIB PNG::PNG JPEG::JPEG ${CMAKE_DL_LIBS})
 target_link_libraries(loopdetect_eval PUBLIC loopdetect_core PRIVATE Ceres::ceres yaml-cpp Threads::Threads ZLIB::ZLIB)
 foreach(part core eval)
   add_library(loopdetect::${part} ALIAS loopdetect_${part})
@@ -93,6 +104,21 @@ endforeach()
 add_library(loopdetect INTERFACE)
 target_link_libraries(loopdetect INTERFACE loopdetect_core loopdetect_eval)
 add_library(loopdetect::loopdetect ALIAS loopdetect)
+include(GNUInstallDirs)
+# Where loopdetect/cv_io/cv_io.cc looks for the module besides next to the executable (on that
+# file only: the other objects keep their flags, and their ccache entries).
+set_source_files_properties(${PROJECT_SOURCE_DIR}/loopdetect/cv_io/cv_io.cc PROPERTIES COMPILE_DEFINITIONS
+  "LOOPDETECT_CV_IO_INSTALL_PATH=\"${CMAKE_INSTALL_FULL_LIBDIR}/loopdetect/loopdetect_cv_io.so\";LOOPDETECT_CV_IO_LIBDIR=\"${CMAKE_INSTALL_LIBDIR}\"")
+
+# The OpenCV image / video I/O module (loopdetect/cv_io/cv_io.h), next to the CLI and the tests.
+add_library(loopdetect_cv_io MODULE ${PROJECT_SOURCE_DIR}/loopdetect/cv_io/module.cc)
+set_target_properties(loopdetect_cv_io PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+target_include_directories(loopdetect_cv_io PRIVATE ${PROJECT_SOURCE_DIR})
+target_include_directories(loopdetect_cv_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(loopdetect_cv_io PRIVATE ${LOOPDETECT_OPENCV_IO_LIBS} opencv_core)
+target_compile_options(loopdetect_cv_io PRIVATE ${LOOPDETECT_WARNINGS})
+add_dependencies(loopdetect_core loopdetect_cv_io)  # whatever links the library can load it
+install(TARGETS loopdetect_cv_io LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/loopdetect)
 
 if(LOOPDETECT_BUILD_TOOLS)
   find_package(CLI11 REQUIRED)
@@ -120,7 +146,9 @@ if(LOOPDETECT_BUILD_TESTS)
   find_package(GTest REQUIRED)
   function(loopdetect_test_executable name)
     add_executable(${name} ${ARGN})
-    target_link_libraries(${name} PRIVATE loopdetect GTest::gtest GTest::gtest_main Threads::Threads)
+    # imgcodecs / videoio: the tests write fixture images and videos, and cv::imread is the oracle
+    # of the PNG / JPEG decoder.
+    target_link_libraries(${name} PRIVATE loopdetect GTest::gtest GTest::gtest_main Threads::Threads ${LOOPDETECT_OPENCV_IO_LIBS} PNG::PNG)
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
     target_compile_options(${name} PRIVATE ${LOOPDETECT_WARNINGS})
     target_compile_definitions(${name} PRIVATE
@@ -201,7 +229,7 @@ if(LOOPDETECT_FUZZ)
   foreach(source ${LOOPDETECT_FUZZ_SOURCES})
     get_filename_component(name ${source} NAME_WE)
     add_executable(${name} ${source})
-    target_link_libraries(${name} PRIVATE loopdetect)
+    target_link_libraries(${name} PRIVATE loopdetect opencv_imgcodecs)  # some write fixture images
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
     target_compile_options(${name} PRIVATE ${LOOPDETECT_WARNINGS})
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
@@ -218,7 +246,6 @@ if(LOOPDETECT_FUZZ)
 endif()
 
 # Installation + exported package so that find_package(loopdetect) works for a SLAM project.
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS loopdetect_core loopdetect_eval loopdetect EXPORT loopdetectTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
