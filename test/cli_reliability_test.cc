@@ -89,17 +89,23 @@ std::string DemoRun(const std::string& out, const std::string& more = "") {
 
 // --- persistence ---------------------------------------------------------------------------
 
-TEST(CliCheckpoint, KilledRunResumedFromItsCheckpointWritesTheUninterruptedLoopsCsv) {
+// Kills a run after its checkpoint at frame 100 and resumes it; `flags` are added to both runs.
+// Returns the size of the last checkpoint per frame it holds, bytes.
+double ExpectKilledRunResumesExactly(const std::vector<std::string>& flags) {
   test::TempDir dir;
   const Outcome reference = RunCli(DemoRun(dir.file("reference")));
-  ASSERT_EQ(reference.exit_code, 0) << reference.output;
+  EXPECT_EQ(reference.exit_code, 0) << reference.output;
 
   // Start, wait for the checkpoint at frame 50 and the one at 100 (their loops.csv has 101
   // lines), then kill -9 while frames after 100 are processed.
   const std::string out = dir.file("interrupted");
-  const pid_t pid = test::SpawnCli({"run", "--config", kSource + "/config/sample.yaml", "--out", out, "--checkpoint-every", "50"},
-                                   dir.file("interrupted.log"));
-  ASSERT_GT(pid, 0);
+  std::vector<std::string> command = {"run", "--config", kSource + "/config/sample.yaml", "--out", out, "--checkpoint-every", "50"};
+  command.insert(command.end(), flags.begin(), flags.end());
+  std::string extra;
+  for (const std::string& f : flags) extra += " " + f;
+  const pid_t pid = test::SpawnCli(command, dir.file("interrupted.log"));
+  EXPECT_GT(pid, 0);
+  if (pid <= 0) return 0.0;
   bool seen_first = false;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
   while (std::chrono::steady_clock::now() < deadline) {
@@ -107,32 +113,43 @@ TEST(CliCheckpoint, KilledRunResumedFromItsCheckpointWritesTheUninterruptedLoops
     if (seen_first && CountLines(Slurp(out + "/loops.csv")) >= 101) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
-  ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  EXPECT_EQ(::kill(pid, SIGKILL), 0);
   int status = 0;
-  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it was killed: " << Slurp(dir.file("interrupted.log"));
+  EXPECT_EQ(::waitpid(pid, &status, 0), pid);
+  EXPECT_TRUE(WIFSIGNALED(status)) << "the run ended before it was killed: " << Slurp(dir.file("interrupted.log"));
+  const std::uintmax_t checkpoint_bytes = fs::file_size(out + "/checkpoint.ldck");
   EXPECT_TRUE(seen_first);
   const std::size_t saved_rows = CountLines(Slurp(out + "/loops.csv")) - 1;
   EXPECT_GE(saved_rows, 100u);
   EXPECT_LT(saved_rows, 413u);
   EXPECT_FALSE(fs::exists(out + "/metrics.json"));  // the run never finished
 
-  const Outcome resumed = RunCli(DemoRun(out, "--checkpoint-every 50 --resume"));
-  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  const Outcome resumed = RunCli(DemoRun(out, "--checkpoint-every 50 --resume" + extra));
+  EXPECT_EQ(resumed.exit_code, 0) << resumed.output;
   EXPECT_TRUE(Has(resumed, "resume: " + std::to_string(saved_rows) + " frames from " + out + "/checkpoint.ldck"))
       << resumed.output;
   // config/sample.yaml names the shipped vocabulary, so the resumed run loads that file again.
   const std::string expected = Slurp(dir.file("reference/loops.csv"));
-  ASSERT_EQ(CountLines(expected), 414u);
+  EXPECT_EQ(CountLines(expected), 414u);
   EXPECT_EQ(Slurp(out + "/loops.csv"), expected);
   EXPECT_EQ(Slurp(out + "/metrics.json"), Slurp(dir.file("reference/metrics.json")));
   EXPECT_EQ(CountLines(Slurp(out + "/frame_times.csv")), 414u);
 
   // A resumed finished run has nothing left to do and writes the same again.
-  const Outcome again = RunCli(DemoRun(out, "--resume"));
-  ASSERT_EQ(again.exit_code, 0) << again.output;
+  const Outcome again = RunCli(DemoRun(out, "--resume" + extra));
+  EXPECT_EQ(again.exit_code, 0) << again.output;
   EXPECT_TRUE(Has(again, "continuing at frame 413 of 413")) << again.output;
   EXPECT_EQ(Slurp(out + "/loops.csv"), expected);
+  return static_cast<double>(checkpoint_bytes) / static_cast<double>(saved_rows);
+}
+
+TEST(CliCheckpoint, KilledRunResumedFromItsCheckpointWritesTheUninterruptedLoopsCsv) {
+  const double full = ExpectKilledRunResumesExactly({});
+  // Without features (extracted again from the images on resume): the same loops.csv, and the
+  // checkpoint at least 3x smaller per frame.
+  const double compact = ExpectKilledRunResumesExactly({"--compact-checkpoints"});
+  EXPECT_GT(compact, 0.0);
+  EXPECT_LT(3 * compact, full) << compact << " vs " << full;
 }
 
 TEST(CliCheckpoint, ResumeRefusesAnotherConfigurationAMissingCheckpointAndAnotherVocabulary) {

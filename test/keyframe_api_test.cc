@@ -242,5 +242,37 @@ TEST(OpenCvAdapters, UndistortsKeypointsWithTheCameraModel) {
       [&] { FeaturesFromOpenCv(keypoints, cv::Mat::zeros(4, 32, CV_8UC1), cv::Size(752, 480), bad); }, {"4, 5 or 8 coefficients"}));
 }
 
+// A checkpoint without features keeps a hash per frame; loading it with the frames' features
+// continues exactly, with other features it is refused, without a source it says what it needs.
+TEST(CompactCheckpoint, LoadsWithTheFeaturesGivenAgainAndRefusesOthers) {
+  const LoopDetectorOptions o = SampleOptions();
+  const std::size_t n = Demo().dataset.size(), half = 300;
+  LoopDetector reference = MakeDetector(o);
+  std::vector<DetectionResult> expected;
+  for (std::size_t i = 0; i < n; ++i) expected.push_back(reference.Process(Demo().features[i], Time(i)));
+  test::TempDir dir;
+  {
+    LoopDetector d = MakeDetector(o);
+    for (std::size_t i = 0; i < half; ++i) d.Process(Demo().features[i], Time(i));
+    d.Save(dir.file("full.ldck"));
+    CheckpointOptions compact;
+    compact.store_features = false;
+    d.Save(dir.file("compact.ldck"), compact);
+  }
+  EXPECT_TRUE(LoopDetector::CheckpointHasFeatures(dir.file("full.ldck")));
+  EXPECT_FALSE(LoopDetector::CheckpointHasFeatures(dir.file("compact.ldck")));
+  EXPECT_LT(3 * test::ReadText(dir.file("compact.ldck")).size(), test::ReadText(dir.file("full.ldck")).size());
+  const auto intrinsics = Demo().dataset.intrinsics();
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(dir.file("compact.ldck"), Demo().vocabulary, o, {}, intrinsics); },
+                                            {dir.file("compact.ldck"), "needs a FeatureSource"}));
+  const FeatureSource shifted = [](FrameId f) { return Demo().features[f == 7 ? 8 : f]; };
+  EXPECT_TRUE(test::ThrowsWith<FormatError>(
+      [&] { LoopDetector::Load(dir.file("compact.ldck"), Demo().vocabulary, o, {}, intrinsics, shifted); },
+      {"frame 7: the features given differ from the saved ones"}));
+  const FeatureSource same = [](FrameId f) { return Demo().features[f]; };
+  LoopDetector resumed = LoopDetector::Load(dir.file("compact.ldck"), Demo().vocabulary, o, {}, intrinsics, same);
+  for (std::size_t i = half; i < n; ++i) ExpectSameDecision(resumed.Process(Demo().features[i], Time(i)), expected[i], i);
+}
+
 }  // namespace
 }  // namespace loopdetect

@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "loopdetect/core/binary_io.h"
+#include "loopdetect/core/checksum.h"
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/detector/loop_detector_impl.h"
 #include "loopdetect/detector/options_record.h"
