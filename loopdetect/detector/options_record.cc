@@ -1,21 +1,13 @@
 #include "loopdetect/detector/options_record.h"
 
-#include <cstdio>
-#include <cstdlib>
 #include <map>
+
+#include "loopdetect/core/names.h"
 
 namespace loopdetect::internal {
 namespace {
 
-// The shortest of %.15g .. %.17g that reads back as v: exact, and 0.3 stays "0.3".
-std::string Real(double v) {
-  char buffer[32];
-  for (int digits = 15; digits <= 17; ++digits) {
-    std::snprintf(buffer, sizeof(buffer), "%.*g", digits, v);
-    if (std::strtod(buffer, nullptr) == v) break;
-  }
-  return buffer;
-}
+std::string Real(double v) { return ExactDecimal(v); }
 std::string Bool(bool v) { return v ? "true" : "false"; }
 
 void RecordVerification(const GeometricVerificationOptions& o, OptionRecord* r) {

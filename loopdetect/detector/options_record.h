@@ -15,8 +15,7 @@ using OptionRecord = std::vector<std::pair<std::string, std::string>>;
 
 // Every option that can change a decision or a reported number: the detector's, its
 // verification's (not num_threads: results do not depend on it), the feature extractor's
-// (Process(image) extracts with them) and the intrinsics. Reals are written exactly (the shortest
-// of %.15g..%.17g that reads back).
+// (Process(image) extracts with them) and the intrinsics. Reals are written exactly (ExactDecimal).
 OptionRecord RecordOptions(const LoopDetectorOptions& options, const FeatureExtractorOptions& features,
                            const std::optional<CameraIntrinsics>& intrinsics);
 

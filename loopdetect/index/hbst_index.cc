@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "loopdetect/core/binary_io.h"
+#include "loopdetect/core/names.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/index/hbst_tree.h"
 
@@ -30,16 +31,7 @@ namespace {
 
 constexpr std::uint32_t kBodyVersion = 1;
 
-// Shortest decimal that reads back as `value`, so that two different options never share a
-// Description.
-std::string ExactDecimal(double value) {
-  char buffer[32];
-  for (int precision = 1; precision <= 17; ++precision) {
-    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, value);
-    if (std::strtod(buffer, nullptr) == value) break;
-  }
-  return buffer;
-}
+using internal::ExactDecimal;
 
 // The leaf of each of the frame's descriptors. The groups of a described frame name a node on
 // each descriptor's path (its leaf when it was described), so descents continue from there
