@@ -17,6 +17,7 @@ void AddSweepCommand(CLI::App& app, Action* action);
 void AddGtCommand(CLI::App& app, Action* action);
 void AddRetrievalCommand(CLI::App& app, Action* action);
 void AddOdometryCommand(CLI::App& app, Action* action);
+void AddPosegraphCommand(CLI::App& app, Action* action);
 
 // Exit codes shared by every command.
 constexpr int kExitOk = 0;

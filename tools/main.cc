@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   AddGtCommand(app, &action);
   AddRetrievalCommand(app, &action);
   AddOdometryCommand(app, &action);
+  AddPosegraphCommand(app, &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

@@ -178,4 +178,62 @@ void WritePrPlot(const std::string& path, const std::string& title, const std::v
   WritePng(path, img);
 }
 
+void WriteTopViewPlot(const std::string& path, const std::string& title, const std::vector<PlotPath>& paths,
+                      const std::vector<PlotLink>& links, const std::vector<std::string>& notes) {
+  double ext[3][2] = {{1e300, -1e300}, {1e300, -1e300}, {1e300, -1e300}};
+  for (const PlotPath& p : paths) {
+    for (const Eigen::Vector3d& x : p.positions) {
+      for (int a = 0; a < 3; ++a) {
+        ext[a][0] = std::min(ext[a][0], x[a]);
+        ext[a][1] = std::max(ext[a][1], x[a]);
+      }
+    }
+  }
+  const int W = 1000, H = 860, left = 70, right = 250, top = 50, bottom = 60;
+  cv::Mat img(H, W, CV_8UC3, kWhite);
+  Text(img, title, {left, 30}, 0.65, kBlack, 2);
+  if (ext[0][0] > ext[0][1]) {
+    Text(img, "no positions: nothing to draw", {left, H / 2});
+    return WritePng(path, img);
+  }
+  const int vertical = (ext[2][1] - ext[2][0]) >= (ext[1][1] - ext[1][0]) ? 2 : 1;
+  const double x0 = ext[0][0], x1 = ext[0][1], y0 = ext[vertical][0], y1 = ext[vertical][1];
+  const double span = std::max({x1 - x0, y1 - y0, 1.0});
+  const double scale = std::min((W - left - right) / std::max(x1 - x0, span * 0.05), (H - top - bottom) / std::max(y1 - y0, span * 0.05));
+  auto P = [&](const Eigen::Vector3d& p) {
+    return cv::Point(static_cast<int>(left + (p[0] - x0) * scale), static_cast<int>(H - bottom - (p[vertical] - y0) * scale));
+  };
+  const double step = NiceStep(span, 8);
+  for (double v = std::ceil(x0 / step) * step; v <= x1; v += step) {
+    const int x = static_cast<int>(left + (v - x0) * scale);
+    cv::line(img, {x, top}, {x, H - bottom}, kLightGrey, 1);
+    Text(img, FormatNumber("%.0f", v), {x - 12, H - bottom + 18}, 0.4, kGrey);
+  }
+  for (double v = std::ceil(y0 / step) * step; v <= y1; v += step) {
+    const int y = static_cast<int>(H - bottom - (v - y0) * scale);
+    cv::line(img, {left, y}, {W - right, y}, kLightGrey, 1);
+    Text(img, FormatNumber("%.0f", v), {8, y + 4}, 0.4, kGrey);
+  }
+  Text(img, std::string("x [m]"), {(W - right) / 2, H - 15}, 0.5, kGrey);
+  Text(img, vertical == 2 ? "z [m]" : "y [m]", {8, top - 10}, 0.5, kGrey);
+  auto colour = [](const std::array<int, 3>& c) { return cv::Scalar(c[0], c[1], c[2]); };
+  for (const PlotPath& p : paths) {
+    for (std::size_t i = 1; i < p.positions.size(); ++i)
+      cv::line(img, P(p.positions[i - 1]), P(p.positions[i]), colour(p.colour), p.thickness, cv::LINE_AA);
+  }
+  for (const PlotLink& l : links) cv::line(img, P(l.from), P(l.to), colour(l.colour), 1, cv::LINE_AA);
+  int y = top + 10;
+  const int lx = W - right + 20;
+  for (const PlotPath& p : paths) {
+    cv::line(img, {lx, y - 4}, {lx + 14, y - 4}, colour(p.colour), 3);
+    Text(img, p.label, {lx + 22, y}, 0.45);
+    y += 26;
+  }
+  for (const std::string& note : notes) {
+    Text(img, note, {lx, y}, 0.42);
+    y += 22;
+  }
+  WritePng(path, img);
+}
+
 }  // namespace loopdetect::cli

@@ -1,6 +1,7 @@
 // PNG figures drawn with OpenCV: the trajectory with its loops, and a precision/recall curve.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,5 +22,25 @@ void WriteTrajectoryPlot(const std::string& path, const std::string& title, cons
 // Precision (y) against recall (x), one labelled point per setting, joined in sweep order.
 void WritePrPlot(const std::string& path, const std::string& title, const std::vector<PrPoint>& points,
                  const std::vector<std::string>& labels);
+
+// A trajectory for WriteTopViewPlot: positions (metres) drawn as a polyline in `colour` (BGR).
+struct PlotPath {
+  std::string label;
+  std::vector<Eigen::Vector3d> positions;
+  std::array<int, 3> colour = {0, 0, 0};
+  int thickness = 2;
+};
+
+// A link between two positions (a loop), drawn thin in `colour`.
+struct PlotLink {
+  Eigen::Vector3d from = Eigen::Vector3d::Zero();
+  Eigen::Vector3d to = Eigen::Vector3d::Zero();
+  std::array<int, 3> colour = {0, 0, 0};
+};
+
+// Several trajectories from above on common axes (x-z for KITTI's camera frame, x-y when y spans
+// more than z), the links on top, a legend of the paths and `notes` (one line each). PNG, atomically.
+void WriteTopViewPlot(const std::string& path, const std::string& title, const std::vector<PlotPath>& paths,
+                      const std::vector<PlotLink>& links, const std::vector<std::string>& notes);
 
 }  // namespace loopdetect::cli

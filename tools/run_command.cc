@@ -28,8 +28,6 @@
 #include "tools/commands.h"
 #include "tools/common_run_options.h"
 #include "tools/feature_cache.h"
-#include "tools/feature_pipeline.h"
-#include "tools/progress_bar.h"
 #include "tools/report.h"
 #include "tools/run_outputs.h"
 #include "tools/run_setup.h"
@@ -44,20 +42,6 @@ struct RunArgs {
   int checkpoint_every = 0;
   bool resume = false;
 };
-
-// Creates the output folder and checks that files can be created in it, before any work: a run
-// that cannot write its results fails at once, with the reason.
-void PrepareOutputFolder(const std::string& out) {
-  std::error_code ec;
-  std::filesystem::create_directories(out, ec);
-  if (ec) throw IoError(out + ": cannot create the output folder: " + ec.message());
-  if (!std::filesystem::is_directory(out, ec)) throw IoError(out + ": the output folder is not a folder");
-  const std::string probe = out + "/.loopdetect_write_test." + std::to_string(::getpid());
-  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw IoError(out + ": cannot write into the output folder: " + std::strerror(errno));
-  ::close(fd);
-  ::unlink(probe.c_str());
-}
 
 // config.yaml without its run: section (how a run goes, not what it computes: pipelined, threads).
 std::string WithoutRunSection(const std::string& yaml) {
@@ -179,27 +163,17 @@ int RunDetector(const RunArgs& args) {
   results.reserve(dataset.size());
   for (std::size_t i = 0; i < first; ++i) results.push_back(detector->result(static_cast<FrameId>(i)));
   {
-    std::optional<FeaturePipeline> pipeline;
-    if (!cached) pipeline.emplace(dataset, config.features, config.pipelined, first);
     std::vector<Features> to_cache;
-    ProgressBar bar("detect", dataset.size());
-    for (std::size_t i = first; i < dataset.size(); ++i) {
-      FeaturePipeline::Item item;
-      if (cached) {
-        item.features = (*cached)[i];
-      } else {
-        item = pipeline->Next(i);
-        if (!args.cache.empty() && first == 0) to_cache.push_back(item.features);
-      }
-      RecordResult(*detector, detector->Process(std::move(item.features), dataset.frame(i).timestamp_s, FrameOdometry(dataset.frame(i)), item.ms), &results);
-      bar.Update(i + 1);
-      if (args.checkpoint_every > 0 && (i + 1) % static_cast<std::size_t>(args.checkpoint_every) == 0 && i + 1 < dataset.size()) {
-        save_vocabulary();
-        SaveCheckpoint(args.out, config_yaml, *detector, dataset, results);
-      }
-    }
-    bar.Finish();
-    if (!args.cache.empty() && !cached && first == 0) SaveCachedFeatures(args.cache, feature_key, to_cache);
+    const bool keep = !args.cache.empty() && !cached && first == 0;
+    DetectFrames(config, dataset, *detector, cached ? &*cached : nullptr, keep ? &to_cache : nullptr, &results,
+                 [&](std::size_t i) {
+                   if (args.checkpoint_every > 0 && (i + 1) % static_cast<std::size_t>(args.checkpoint_every) == 0 &&
+                       i + 1 < dataset.size()) {
+                     save_vocabulary();
+                     SaveCheckpoint(args.out, config_yaml, *detector, dataset, results);
+                   }
+                 });
+    if (keep) SaveCachedFeatures(args.cache, feature_key, to_cache);
   }
   // An earlier run's checkpoint would pair with this run's config.yaml: --resume must not take it.
   if (!args.resume && args.checkpoint_every == 0) std::filesystem::remove(checkpoint);

@@ -1,9 +1,15 @@
 #include "tools/run_setup.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "loopdetect/config.h"
 #include "loopdetect/core/checksum.h"
@@ -11,7 +17,9 @@
 #include "loopdetect/errors.h"
 #include "loopdetect/vocabulary_tree_index.h"
 #include "tools/feature_cache.h"
+#include "tools/feature_pipeline.h"
 #include "tools/progress_bar.h"
+#include "tools/run_outputs.h"
 
 namespace loopdetect::cli {
 namespace {
@@ -50,6 +58,18 @@ std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const
 }
 
 }  // namespace
+
+void PrepareOutputFolder(const std::string& out) {
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) throw IoError(out + ": cannot create the output folder: " + ec.message());
+  if (!std::filesystem::is_directory(out, ec)) throw IoError(out + ": the output folder is not a folder");
+  const std::string probe = out + "/.loopdetect_write_test." + std::to_string(::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw IoError(out + ": cannot write into the output folder: " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
+}
 
 void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name) {
   const int levels_up = config.detector.direct_index_levels_up;
@@ -103,6 +123,51 @@ void SaveTrainedVocabulary(const RunConfig& config, const std::shared_ptr<const 
 
 std::unique_ptr<PlaceIndex> MakeRunIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary) {
   return MakePlaceIndex(config.index, vocabulary, config.detector.direct_index_levels_up);
+}
+
+void DetectFrames(const RunConfig& config, const Dataset& dataset, LoopDetector& detector, const std::vector<Features>* cached,
+                  std::vector<Features>* extracted, std::vector<DetectionResult>* results,
+                  const std::function<void(std::size_t)>& after_frame) {
+  const std::size_t first = detector.num_frames();
+  std::optional<FeaturePipeline> pipeline;
+  if (!cached) pipeline.emplace(dataset, config.features, config.pipelined, first);
+  ProgressBar bar("detect", dataset.size());
+  for (std::size_t i = first; i < dataset.size(); ++i) {
+    FeaturePipeline::Item item;
+    if (cached) {
+      item.features = (*cached)[i];
+    } else {
+      item = pipeline->Next(i);
+      if (extracted) extracted->push_back(item.features);
+    }
+    RecordResult(detector, detector.Process(std::move(item.features), dataset.frame(i).timestamp_s, FrameOdometry(dataset.frame(i)), item.ms),
+                 results);
+    bar.Update(i + 1);
+    if (after_frame) after_frame(i);
+  }
+  bar.Finish();
+}
+
+std::vector<DetectionResult> DetectSequence(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
+                                            const std::string& out_dir) {
+  std::string feature_key;
+  std::optional<std::vector<Features>> cached;
+  if (!cache_dir.empty()) {
+    feature_key = FeatureCacheKey(dataset, config.features);
+    cached = LoadCachedFeatures(cache_dir, feature_key, dataset.size());
+    std::cerr << "features: " << (cached ? "from the cache" : "not cached yet") << " (key " << feature_key << ")\n";
+  }
+  const std::shared_ptr<const Vocabulary> vocabulary =
+      RunVocabulary(config, dataset, cache_dir, feature_key, cached ? &*cached : nullptr);
+  LoopDetector detector(MakeRunIndex(config, vocabulary), config.detector, config.features, dataset.intrinsics());
+  std::vector<DetectionResult> results;
+  results.reserve(dataset.size());
+  std::vector<Features> to_cache;
+  const bool keep = !cache_dir.empty() && !cached;
+  DetectFrames(config, dataset, detector, cached ? &*cached : nullptr, keep ? &to_cache : nullptr, &results);
+  if (keep) SaveCachedFeatures(cache_dir, feature_key, to_cache);
+  SaveTrainedVocabulary(config, vocabulary, out_dir);
+  return results;
 }
 
 }  // namespace loopdetect::cli

@@ -1,6 +1,8 @@
-// What `run`, `sweep` and `bench` share before the detector starts: the vocabulary.
+// What `run`, `sweep`, `bench` and `posegraph` share before the detector starts (the vocabulary)
+// and, for `run` and `posegraph`, the replay of the frames through it.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -8,9 +10,14 @@
 #include "loopdetect/config.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/features.h"
+#include "loopdetect/loop_detector.h"
 #include "loopdetect/vocabulary.h"
 
 namespace loopdetect::cli {
+
+// Creates the output folder and checks that files can be created in it, before any work: a run
+// that cannot write its results fails at once, with the reason.
+void PrepareOutputFolder(const std::string& out);
 
 // The run's vocabulary: vocabulary.file when set, else one trained on every train_step-th frame
 // of the sequence (from `cached` features when given, else extracted), taken from `cache_dir`
@@ -31,5 +38,19 @@ void SaveTrainedVocabulary(const RunConfig& config, const std::shared_ptr<const 
 
 // A new, empty index of config.index (the vocabulary tree on `vocabulary`).
 std::unique_ptr<PlaceIndex> MakeRunIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary);
+
+// Replays frames detector.num_frames() .. dataset.size()-1 through `detector` as `run` does:
+// features from `cached` when given, else extracted (on a second thread with config.pipelined);
+// each result appended to *results (RecordResult), then after_frame(i) (checkpoints; may be
+// empty). The extracted features are appended to *extracted when it is given (for the cache).
+void DetectFrames(const RunConfig& config, const Dataset& dataset, LoopDetector& detector, const std::vector<Features>* cached,
+                  std::vector<Features>* extracted, std::vector<DetectionResult>* results,
+                  const std::function<void(std::size_t)>& after_frame = {});
+
+// A whole fresh run of `dataset` (no checkpoint): features from / into `cache_dir` (none when
+// empty), the run's vocabulary (RunVocabulary; saved into out_dir by SaveTrainedVocabulary), a
+// new detector, DetectFrames. Returns one result per frame.
+std::vector<DetectionResult> DetectSequence(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
+                                            const std::string& out_dir);
 
 }  // namespace loopdetect::cli
