@@ -11,6 +11,7 @@ endif()
 
 option(LOOPDETECT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LOOPDETECT_BUILD_TOOLS "Build the loopdetect command-line tool" ON)
+option(LOOPDETECT_BUILD_EXAMPLES "Build the example programs in examples/" ON)
 option(LOOPDETECT_NATIVE "Compile for the host CPU (-march=native)" OFF)
 # Reliability builds (tools/sanitize.sh, tools/fuzz.sh): every target, the library included, is
 # instrumented. address = AddressSanitizer + UndefinedBehaviorSanitizer (any UB aborts), thread =
@@ -126,6 +127,10 @@ if(LOOPDETECT_BUILD_TESTS)
       COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
         -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test -P ${PROJECT_SOURCE_DIR}/test/consumer/run_consumer_test.cmake)
   endif()
+endif()
+
+if(LOOPDETECT_BUILD_EXAMPLES)
+  add_subdirectory(examples)
 endif()
 
 if(LOOPDETECT_FUZZ)
