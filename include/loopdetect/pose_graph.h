@@ -81,7 +81,8 @@ struct PoseGraphOptions {
   // After the solve a loop is an outlier when its residual, in sigmas (norm of the normalised
   // rotation and direction terms together), exceeds this (> 0).
   double outlier_sigmas = 5.0;
-  // Solve again with the outliers removed (their pull, even robustified, bends the map a little).
+  // Solve again with the outliers removed (their pull, even robustified, bends the map a little);
+  // not when every loop is flagged (nothing would be left to correct the drift).
   bool reoptimise_without_outliers = true;
   int max_iterations = 200;   // Ceres iterations per solve (>= 1)
   int num_threads = 1;        // Ceres threads (>= 1)

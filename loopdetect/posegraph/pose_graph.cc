@@ -201,15 +201,16 @@ PoseGraphResult OptimizePoseGraph(const std::vector<Eigen::Isometry3d>& odometry
   result.loops_given = static_cast<int>(loops.size());
   result.loops.resize(loops.size());
 
-  ceres::Problem::Options problem_options;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
+  // Declared before the problem, which refers to them (and owns neither).
   ceres::EigenQuaternionManifold quaternion_manifold;
   const std::vector<double> schedule = LossSchedule(options);
   // One loss shared by every loop term; its scale is changed between the graduated solves.
   ceres::LossFunctionWrapper loss(MakeLoss(options.loop_loss, schedule.front()), ceres::TAKE_OWNERSHIP);
   ceres::LossFunction* loop_loss = options.loop_loss == PoseGraphLoss::kNone ? nullptr : &loss;
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
 
   for (int k = 0; k + 1 < n; ++k) {
     const Eigen::Isometry3d step = odometry[static_cast<std::size_t>(k)].inverse() * odometry[static_cast<std::size_t>(k + 1)];
