@@ -68,9 +68,9 @@ check_cxx_compiler_flag(-mpopcnt LOOPDETECT_HAS_MPOPCNT)
 
 # Library: one folder per pipeline stage under loopdetect/, public headers in include/loopdetect/.
 # Two parts: loopdetect::core, what a SLAM system embeds (features, vocabulary, place indexes,
-# detector, verification), and loopdetect::eval (dataset readers, config files, ground truth and
+# detector, verification, pose graph), and loopdetect::eval (dataset readers, config files, ground truth and
 # metrics), which needs the core; loopdetect::loopdetect is both (the CLI and the tests link it).
-set(LOOPDETECT_CORE_MODULES core cv_io database detector features index verification vocabulary)
+set(LOOPDETECT_CORE_MODULES core cv_io database detector features index posegraph verification vocabulary)
 set(LOOPDETECT_CORE_SOURCES "")
 foreach(module ${LOOPDETECT_CORE_MODULES})
   file(GLOB_RECURSE module_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/loopdetect/${module}/*.cc)

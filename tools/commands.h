@@ -18,6 +18,7 @@ void AddGtCommand(CLI::App& app, Action* action);
 void AddRetrievalCommand(CLI::App& app, Action* action);
 void AddBenchmarkCommand(CLI::App& app, Action* action);
 void AddOdometryCommand(CLI::App& app, Action* action);
+void AddPosegraphCommand(CLI::App& app, Action* action);
 
 // Exit codes shared by every command.
 constexpr int kExitOk = 0;

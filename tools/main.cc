@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   AddRetrievalCommand(app, &action);
   AddBenchmarkCommand(app, &action);
   AddOdometryCommand(app, &action);
+  AddPosegraphCommand(app, &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
