@@ -53,6 +53,8 @@ TEST(ImageDecode, ShippedImagesDecodeAsWithImread) {
   for (const std::string& root : {std::string(LOOPDETECT_TEST_DATA_DIR), std::string(LOOPDETECT_SOURCE_DIR) + "/data"}) {
     for (const auto& entry : std::filesystem::recursive_directory_iterator(root)) {
       const std::string ext = entry.path().extension().string();
+      // retrieval_layouts/ holds empty files in the layouts of the retrieval benchmarks (names only).
+      if (entry.path().string().find("/retrieval_layouts/") != std::string::npos) continue;
       if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") paths.push_back(entry.path().string());
     }
   }

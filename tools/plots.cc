@@ -306,6 +306,11 @@ void WriteTimeVsAccuracyPlot(const std::string& path, const std::vector<Benchmar
   for (const std::string& label : labels) {
     cv::circle(img, {left + 6, y - 5}, 6, ColourOf(labels, label), cv::FILLED, cv::LINE_AA);
     Text(img, label, {left + 20, y}, 0.45);
+    y += 22;
+  }
+  WritePng(path, img);
+}
+
 void WriteTopViewPlot(const std::string& path, const std::string& title, const std::vector<PlotPath>& paths,
                       const std::vector<PlotLink>& links, const std::vector<std::string>& notes) {
   double ext[3][2] = {{1e300, -1e300}, {1e300, -1e300}, {1e300, -1e300}};

@@ -30,6 +30,7 @@ void WriteRecallAtKPlot(const std::string& path, const std::vector<BenchmarkRow>
 // `loopdetect benchmark`: mAP against the mean query time per query (log scale), one point per
 // cell that ran, coloured by method, labelled with the dataset.
 void WriteTimeVsAccuracyPlot(const std::string& path, const std::vector<BenchmarkRow>& rows);
+
 // A trajectory for WriteTopViewPlot: positions (metres) drawn as a polyline in `colour` (BGR).
 struct PlotPath {
   std::string label;
