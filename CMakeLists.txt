@@ -21,7 +21,7 @@ set(LOOPDETECT_SANITIZE "" CACHE STRING "Sanitizer build: address (ASan + UBSan)
 set_property(CACHE LOOPDETECT_SANITIZE PROPERTY STRINGS "" address thread)
 option(LOOPDETECT_FUZZ "Build the libFuzzer targets in test/fuzz/ (clang, -fsanitize=fuzzer,address,undefined)" OFF)
 
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d videoio dnn)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(yaml-cpp REQUIRED)

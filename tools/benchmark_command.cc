@@ -16,6 +16,7 @@
 #include "tools/benchmark_config.h"
 #include "tools/benchmark_outputs.h"
 #include "tools/commands.h"
+#include "tools/descriptor_retrieval.h"
 #include "tools/plots.h"
 #include "tools/retrieval_engine.h"
 #include "tools/run_setup.h"
@@ -29,8 +30,8 @@ struct BenchmarkArgs {
   std::string out;
 };
 
-// Feature types the benchmark knows of; only orb is implemented today.
-bool IsImplementedFeatureType(const std::string& type) { return type == "orb"; }
+// Feature types of the DescriptorSet path (orb has its own Descriptor256 path).
+bool IsDescriptorSetType(const std::string& type) { return type == "brisk" || type == "akaze" || type == "sift" || type == "onnx"; }
 
 RetrievalDataset ReadBenchmarkDataset(const BenchmarkDataset& d) {
   const RetrievalDatasetType type = ParseRetrievalDatasetType(d.type);
@@ -108,6 +109,114 @@ BenchmarkRow RunCell(const RunConfig& config, const RetrievalDataset& dataset, c
   return row;
 }
 
+DescriptorExtractorOptions DescriptorOptionsOf(const BenchmarkFeatures& f) {
+  DescriptorExtractorOptions o;
+  o.type = ParseFeatureType(f.type);
+  o.num_features = f.num_features;
+  o.model = f.model;
+  o.onnx_layout = ParseOnnxLayout(f.layout);
+  o.onnx_input_width = f.input_width;
+  o.onnx_input_height = f.input_height;
+  o.clahe = f.clahe;
+  o.equalize_histogram = f.equalize;
+  return o;
+}
+
+// One features entry of the DescriptorSet path on one dataset: its features, then every method:
+// vocabulary_tree through a DescriptorVocabulary and DescriptorDatabase; hashbow and hbst are
+// built for 256-bit descriptors and say so.
+void RunDescriptorFeatures(const BenchmarkConfig& config, const std::vector<RunConfig>& method_configs, const BenchmarkDataset& d,
+                           const RetrievalDataset& dataset, const BenchmarkFeatures& f, std::size_t cells, std::size_t* cell,
+                           std::vector<BenchmarkRow>* rows) {
+  DescriptorRetrievalFeatures features;
+  double extract_ms_per_image = 0.0;
+  std::string features_error;
+  try {
+    features = ExtractDescriptorRetrievalFeatures(dataset, DescriptorOptionsOf(f), config.threads);
+    const double total = std::accumulate(features.image_ms.begin(), features.image_ms.end(), 0.0) + features.region_ms;
+    extract_ms_per_image = dataset.images.empty() ? 0.0 : total / static_cast<double>(dataset.images.size());
+  } catch (const Error& e) {
+    features_error = e.what();
+    std::cerr << "error: dataset " << d.name << ", features " << f.name << ": " << e.what() << "\n";
+  }
+  DescriptorKind kind = DescriptorKind::kLearned;
+  int width = 0;
+  for (const DescriptorSet& s : features.images)
+    if (!s.empty()) {
+      kind = s.kind;
+      width = s.width;
+      break;
+    }
+  std::shared_ptr<const DescriptorVocabulary> vocabulary;
+  std::string vocabulary_description, vocabulary_error;
+  for (std::size_t mi = 0; mi < config.methods.size(); ++mi) {
+    const BenchmarkMethod& m = config.methods[mi];
+    const RunConfig& index_config = method_configs[mi];
+    ++*cell;
+    std::cerr << "[" << *cell << "/" << cells << "] " << d.name << " / " << f.name << " / " << m.name << "\n";
+    BenchmarkRow row;
+    try {
+      if (!features_error.empty()) throw InvalidArgumentError(features_error);
+      if (index_config.index.method != IndexMethod::kVocabularyTree) {
+        row.status = "unsupported";
+        row.error = width == 0 ? "no descriptors"
+                    : IsBinary(kind)
+                        ? m.method + " indexes 256-bit binary descriptors (Descriptor256); " + f.name + " gives " + DescribeKind(kind, width)
+                        : "HBST/HashBoW on float descriptors: " + m.method + " indexes 256-bit binary descriptors; " + f.name + " gives " +
+                              DescribeKind(kind, width);
+      } else {
+        if (!vocabulary && vocabulary_error.empty()) {
+          try {
+            if (!d.vocabulary_file.empty()) {
+              auto v = std::make_shared<DescriptorVocabulary>(DescriptorVocabulary::Load(d.vocabulary_file));
+              v->CheckKind(kind, width);
+              vocabulary = v;
+              vocabulary_description = d.vocabulary_file + " (" + vocabulary->Description() + ")";
+            } else {
+              DescriptorVocabularyOptions options;
+              options.branching = d.vocabulary_k;
+              options.levels = d.vocabulary_levels;
+              options.seed = d.vocabulary_seed;
+              std::vector<DescriptorSet> training;
+              for (std::size_t i = 0; i < features.images.size(); i += static_cast<std::size_t>(d.vocabulary_step)) training.push_back(features.images[i]);
+              vocabulary = std::make_shared<const DescriptorVocabulary>(DescriptorVocabulary::Train(training, options));
+              vocabulary_description = "trained on the dataset (" + vocabulary->Description() + ", seed " + std::to_string(options.seed) +
+                                       (d.vocabulary_step > 1 ? ", every " + std::to_string(d.vocabulary_step) + "th image" : "") + ")";
+            }
+          } catch (const Error& e) {
+            vocabulary_error = std::string("vocabulary: ") + e.what();
+          }
+        }
+        if (!vocabulary_error.empty()) throw InvalidArgumentError(vocabulary_error);
+        const RetrievalQueries queries = RunDescriptorRetrievalQueries(*vocabulary, dataset, features);
+        std::vector<std::vector<int>> ranked(queries.rankings.size());
+        for (std::size_t q = 0; q < ranked.size(); ++q)
+          for (const QueryResult& r : queries.rankings[q]) ranked[q].push_back(static_cast<int>(r.frame));
+        row.add_ms = std::accumulate(queries.add_ms.begin(), queries.add_ms.end(), 0.0);
+        row.query_ms = std::accumulate(queries.query_ms.begin(), queries.query_ms.end(), 0.0);
+        row.scores = ScoreBenchmark(ranked, dataset.queries, config.max_k);
+        row.vocabulary = vocabulary_description;
+        row.index = "descriptor vocabulary + inverted index (" + ToString(vocabulary->scoring()) + ")";
+      }
+    } catch (const Error& e) {
+      std::cerr << "error: " << d.name << " / " << f.name << " / " << m.name << ": " << e.what() << "\n";
+      row = BenchmarkRow();
+      row.status = "error";
+      row.error = e.what();
+    }
+    row.method = m.name;
+    row.features = f.name;
+    row.dataset = d.name;
+    row.images = static_cast<int>(dataset.images.size());
+    row.map_definition = BenchmarkApDefinition(dataset.type);
+    row.extract_ms_per_image = extract_ms_per_image;
+    if (row.status == "ok")
+      std::cerr << "  top-1 " << FormatNumber("%.1f", row.scores.top1_percent) << " %, R@5 " << FormatNumber("%.3f", row.scores.RecallAt(5))
+                << ", mAP " << FormatNumber("%.3f", row.map()) << ", extract " << FormatNumber("%.1f", extract_ms_per_image) << " ms/image\n";
+    rows->push_back(row);
+  }
+}
+
 int RunBenchmark(const BenchmarkArgs& args) {
   const BenchmarkConfig config = LoadBenchmarkConfig(args.config);
   std::error_code ec;
@@ -157,8 +266,12 @@ int RunBenchmark(const BenchmarkArgs& args) {
     for (const std::string& w : dataset.warnings) std::cerr << "warning: " << d.name << ": " << w << "\n";
     std::cerr << "  " << dataset.images.size() << " images, " << dataset.queries.size() << " queries\n";
     for (const BenchmarkFeatures& f : config.features) {
-      if (!IsImplementedFeatureType(f.type)) {
-        add_rows(d, &f, "unsupported", "features type '" + f.type + "' is not implemented (implemented: orb)");
+      if (IsDescriptorSetType(f.type)) {
+        RunDescriptorFeatures(config, method_configs, d, dataset, f, cells, &cell, &rows);
+        continue;
+      }
+      if (f.type != "orb") {
+        add_rows(d, &f, "unsupported", "features type '" + f.type + "' is not implemented (implemented: orb, brisk, akaze, sift, onnx)");
         continue;
       }
       RetrievalFeatures features;

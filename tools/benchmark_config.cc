@@ -136,16 +136,22 @@ void ReadMethod(const YAML::Node& node, std::size_t i, BenchmarkConfig* config, 
   config->methods.push_back(m);
 }
 
-void ReadFeatures(const YAML::Node& node, std::size_t i, BenchmarkConfig* config, Problems* problems) {
+void ReadFeatures(const YAML::Node& node, std::size_t i, const std::string& base, BenchmarkConfig* config, Problems* problems) {
   const std::string where = "features[" + std::to_string(i) + "]";
   BenchmarkFeatures f;
   if (node.IsScalar()) {
     f.type = node.Scalar();
   } else if (node.IsMap()) {
-    CheckKeys(node, {"name", "type", "num_features"}, where, problems);
+    CheckKeys(node, {"name", "type", "num_features", "model", "layout", "input_width", "input_height", "clahe", "equalize"}, where, problems);
     Get(node, "name", where, &f.name, problems);
     Get(node, "type", where, &f.type, problems);
     Get(node, "num_features", where, &f.num_features, problems);
+    Get(node, "model", where, &f.model, problems);
+    Get(node, "layout", where, &f.layout, problems);
+    Get(node, "input_width", where, &f.input_width, problems);
+    Get(node, "input_height", where, &f.input_height, problems);
+    Get(node, "clahe", where, &f.clahe, problems);
+    Get(node, "equalize", where, &f.equalize, problems);
   } else {
     problems->Add(node, where + ": expected {type: orb, ...}");
     return;
@@ -153,6 +159,7 @@ void ReadFeatures(const YAML::Node& node, std::size_t i, BenchmarkConfig* config
   f.type = internal::CanonicalName(f.type);
   if (f.type.empty()) problems->Add(node, where + ": no type");
   if (f.name.empty()) f.name = f.type;
+  f.model = Resolve(base, f.model);
   config->features.push_back(f);
 }
 
@@ -193,7 +200,7 @@ BenchmarkConfig LoadBenchmarkConfig(const std::string& path) {
     for (std::size_t i = 0; i < list.size(); ++i) {
       if (std::string(section) == "datasets") ReadDataset(list[i], i, base, &config, &problems);
       if (std::string(section) == "methods") ReadMethod(list[i], i, &config, &problems);
-      if (std::string(section) == "features") ReadFeatures(list[i], i, &config, &problems);
+      if (std::string(section) == "features") ReadFeatures(list[i], i, base, &config, &problems);
     }
   }
   CheckUniqueNames(config.datasets, "dataset", path, &problems);

@@ -13,6 +13,7 @@
 //             {name: hashbow16x1, method: hashbow, set: [index.hashbow.bits=16, index.hashbow.num_tables=1]}]
 //   features:
 //     - {type: orb, num_features: 1000}      # name: defaults to the type
+//     - {type: onnx, model: xfeat.onnx, input_width: 640, input_height: 480, layout: xfeat, clahe: false}
 //   threads: 0                                # extraction and training; 0 = every core
 //   max_k: 25                                 # recall@K curve up to K
 //
@@ -56,8 +57,14 @@ struct BenchmarkMethod {
 
 struct BenchmarkFeatures {
   std::string name;  // column `features`
-  std::string type;  // orb (others: reported as unsupported)
+  std::string type;  // orb, brisk, akaze, sift, onnx
   int num_features = 1000;
+  std::string model;        // onnx: the model file
+  std::string layout = "auto";  // onnx: auto, xfeat, superpoint
+  int input_width = 0;      // onnx: network input size, pixels (0 x 0: the image's, rounded to 32)
+  int input_height = 0;
+  bool clahe = false;       // CLAHE before detection (every type)
+  bool equalize = false;    // global histogram equalisation before detection (when clahe is off)
 };
 
 struct BenchmarkConfig {
