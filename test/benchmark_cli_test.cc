@@ -1,6 +1,7 @@
 // `loopdetect benchmark` as a user runs it: the grid of a YAML file on the shipped UKBench
-// samples, with a features type that is not implemented (unsupported rows) and a dataset that
-// cannot be read (error rows) while the other cells complete.
+// samples, with a features type that is not implemented and float features on the 256-bit
+// indexes (unsupported rows) and a dataset that cannot be read (error rows) while the other
+// cells complete.
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -75,7 +76,8 @@ TEST(BenchmarkCli, RunsTheGridWithUnsupportedAndErrorRowsWhileTheOtherCellsCompl
             "methods: [vocabulary_tree, hashbow, hbst]\n"
             "features:\n"
             "  - {type: orb, num_features: 1000}\n"
-            "  - {type: sift}\n");
+            "  - {type: sift, num_features: 500}\n"
+            "  - {type: surf}\n");
   const test::CliOutcome o = test::RunCli("benchmark --config " + dir.file("bench.yaml") + " --out " + dir.file("out"));
   ASSERT_EQ(o.exit_code, 0) << o.output;
   const std::string header = test::ReadText(dir.file("out/benchmark.csv")).substr(0, 300);
@@ -84,16 +86,29 @@ TEST(BenchmarkCli, RunsTheGridWithUnsupportedAndErrorRowsWhileTheOtherCellsCompl
     EXPECT_NE(header.find(std::string(column) + ","), std::string::npos) << column << " in " << header;
   }
   const std::vector<Row> rows = ReadRows(dir.file("out/benchmark.csv"));
-  ASSERT_EQ(rows.size(), 3u * 2u * 3u);  // datasets x features x methods
+  ASSERT_EQ(rows.size(), 3u * 3u * 3u);  // datasets x features x methods
   int ok = 0;
   for (const Row& r : rows) {
     if (r.at("dataset") == "broken") {
       EXPECT_EQ(r.at("status"), "error") << r.at("method") << " " << r.at("features");
       EXPECT_NE(r.at("error").find(dir.file("no_images")), std::string::npos) << r.at("error");
-    } else if (r.at("features") == "sift") {
+    } else if (r.at("features") == "surf") {
       EXPECT_EQ(r.at("status"), "unsupported");
-      EXPECT_NE(r.at("error").find("'sift' is not implemented"), std::string::npos) << r.at("error");
+      EXPECT_NE(r.at("error").find("'surf' is not implemented"), std::string::npos) << r.at("error");
       EXPECT_EQ(r.at("top1"), "");
+    } else if (r.at("features") == "sift" && r.at("method") != "vocabulary_tree") {
+      EXPECT_EQ(r.at("status"), "unsupported");
+      EXPECT_NE(r.at("error").find("HBST/HashBoW on float descriptors"), std::string::npos) << r.at("error");
+      EXPECT_NE(r.at("error").find("sift (128 float)"), std::string::npos) << r.at("error");
+      EXPECT_EQ(r.at("top1"), "");
+    } else if (r.at("features") == "sift") {
+      ++ok;
+      EXPECT_EQ(r.at("status"), "ok") << r.at("error");
+      EXPECT_GT(std::stod(r.at("map")), 0.0);
+      EXPECT_NE(r.at("vocabulary").find("sift (128 float)"), std::string::npos) << r.at("vocabulary");
+      if (r.at("dataset") == "ukbench56") {
+        EXPECT_GE(std::stod(r.at("recall_at_1")), 0.90);  // 1.000 on the full-size copies (README)
+      }
     } else {
       ++ok;
       EXPECT_EQ(r.at("status"), "ok") << r.at("error");
@@ -121,7 +136,7 @@ TEST(BenchmarkCli, RunsTheGridWithUnsupportedAndErrorRowsWhileTheOtherCellsCompl
       }
     }
   }
-  EXPECT_EQ(ok, 2 * 3);
+  EXPECT_EQ(ok, 2 * 3 + 2);  // orb x 3 methods, sift x vocabulary_tree, on the 2 datasets that read
   for (const char* file : {"benchmark.md", "recall_at_k.csv", "recall_at_k.png", "time_vs_accuracy.png"}) {
     EXPECT_TRUE(std::filesystem::is_regular_file(dir.file(std::string("out/") + file))) << file;
   }
@@ -129,7 +144,7 @@ TEST(BenchmarkCli, RunsTheGridWithUnsupportedAndErrorRowsWhileTheOtherCellsCompl
   EXPECT_NE(md.find("## ukbench56"), std::string::npos);
   EXPECT_NE(md.find("| hbst | sift | ukbench8 | unsupported |"), std::string::npos) << md;
   // recall@K: 25 values per cell that ran.
-  EXPECT_EQ(test::CountLines(test::ReadText(dir.file("out/recall_at_k.csv"))), 1u + 6u * 25u);
+  EXPECT_EQ(test::CountLines(test::ReadText(dir.file("out/recall_at_k.csv"))), 1u + 8u * 25u);
 }
 
 // The 8 UKBench images (2 objects x 4 views) laid out as INRIA Holidays and as Oxford 5k, with a
