@@ -165,3 +165,31 @@ TEST(ConfigDetector, VocabularyOfTheConfigIsLoadedCheckedOrNotNeeded) {
 
 }  // namespace
 }  // namespace loopdetect
+
+namespace loopdetect {
+namespace {
+
+// features.type / features.model (issue 13): parsed and kept; the detector takes orb only, so a
+// run configuration with another type is refused with the reason; an unknown type names the valid ones.
+TEST(Config, FeaturesTypeIsParsedAndTheDetectorRefusesTypesOtherThanOrb) {
+  const RunConfig orb = MakeRunConfig({"dataset.root=somewhere", "features.type=ORB", "features.model=net.onnx"});
+  EXPECT_EQ(orb.feature_type, "orb");
+  EXPECT_EQ(GetConfigValue(orb, "features.model"), "net.onnx");
+  try {
+    MakeRunConfig({"dataset.root=somewhere", "features.type=sift"});
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("features.type: sift"), std::string::npos) << m;
+    EXPECT_NE(m.find("orb only"), std::string::npos) << m;
+  }
+  try {
+    MakeRunConfig({"dataset.root=somewhere", "features.type=surf"});
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("orb, brisk, akaze, sift, onnx"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace loopdetect

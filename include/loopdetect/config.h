@@ -42,6 +42,10 @@ struct RunConfig {
   // Also holds the odometry: section (dataset.simulate_odometry, dataset.odometry_simulation).
   DatasetOptions dataset;
   FeatureExtractorOptions features;
+  // features.type (orb, brisk, akaze, sift, onnx) and features.model (the ONNX file): the online
+  // detector extracts orb only today (checked); the other types run in `loopdetect benchmark`.
+  std::string feature_type = "orb";
+  std::string feature_model;
   VocabularyConfig vocabulary;
   // index.method vocabulary_tree needs vocabulary.file or trains one on the sequence first;
   // hashbow (random bits) and hbst run online: no training pass, no vocabulary.

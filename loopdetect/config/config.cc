@@ -1,5 +1,7 @@
 #include "loopdetect/config.h"
 
+#include "loopdetect/descriptor_set.h"
+
 #include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/yaml.h>
 
@@ -192,6 +194,10 @@ std::vector<Binding> MakeBindings() {
   odometry_real("heading_noise_deg_per_sqrt_m", &OdometrySimulationOptions::heading_noise_deg_per_sqrt_m);
   odometry_real("translation_noise_m_per_sqrt_m", &OdometrySimulationOptions::translation_noise_m_per_sqrt_m);
   // features
+  b.push_back(Bind("features.type", [](RunConfig& c, const std::string& v) { c.feature_type = ToString(ParseFeatureType(Trim(v))); },
+                   [](const RunConfig& c) { return c.feature_type; }));
+  b.push_back(Bind("features.model", [](RunConfig& c, const std::string& v) { c.feature_model = v; },
+                   [](const RunConfig& c) { return c.feature_model; }));
   b.push_back(BindInt("features.num_features", &RunConfig::features, &F::num_features));
   b.push_back(BindNumber("features.scale_factor", &RunConfig::features, &F::scale_factor));
   b.push_back(BindInt("features.num_levels", &RunConfig::features, &F::num_levels));
@@ -495,6 +501,9 @@ void AddRangeProblems(const RunConfig& config, std::vector<std::string>* out) {
   }, &problems);
   AddCheckProblems("odometry", [&] { config.dataset.odometry_simulation.Check(); }, &problems);
   AddCheckProblems("features", [&] { config.features.Check(); }, &problems);
+  if (config.feature_type != "orb")
+    problems.push_back("features.type: " + config.feature_type +
+                       ": the detector (loopdetect run) extracts orb only today; brisk, akaze, sift and onnx run in `loopdetect benchmark`");
   AddCheckProblems("vocabulary", [&] { config.vocabulary.train.Check(); }, &problems);
   AddCheckProblems("index", [&] { config.index.Check(); }, &problems);
   if (config.vocabulary.train_step < 1) problems.push_back("vocabulary: train_step must be >= 1");
