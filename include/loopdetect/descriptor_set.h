@@ -100,8 +100,8 @@ class DescriptorExtractor {
   DescriptorExtractor(DescriptorExtractor&&) noexcept;
   DescriptorExtractor& operator=(DescriptorExtractor&&) noexcept;
 
-  // The descriptor kind and width this extractor produces (onnx: known after the first image;
-  // kLearned with width 0 before).
+  // The descriptor kind this extractor produces (onnx: kLearned; its width, the network's
+  // descriptor channels, is known from the first image's DescriptorSet).
   DescriptorKind kind() const;
 
   // Grey, BGR, BGRA or 16-bit image; InvalidArgumentError for an empty one. Not thread-safe:
