@@ -25,9 +25,9 @@ option(LOOPDETECT_FUZZ "Build the libFuzzer targets in test/fuzz/ (clang, -fsani
 # ~244 shared libraries on Debian: GDAL, GStreamer, FFmpeg) cost every process ~0.3 s at start,
 # so only the loopdetect_cv_io module links them and the library dlopens it when a file needs it
 # (video, image formats other than PNG / JPEG, which libpng / libjpeg decode).
-set(LOOPDETECT_OPENCV_LINKED core imgproc features2d calib3d)
+set(LOOPDETECT_OPENCV_LINKED core imgproc features2d calib3d dnn)  # dnn: features.type onnx (~2 more libraries)
 find_package(OpenCV REQUIRED COMPONENTS ${LOOPDETECT_OPENCV_LINKED} imgcodecs videoio)
-set(LOOPDETECT_OPENCV_LIBS opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
+set(LOOPDETECT_OPENCV_LIBS opencv_core opencv_imgproc opencv_features2d opencv_calib3d opencv_dnn)
 set(LOOPDETECT_OPENCV_IO_LIBS opencv_imgcodecs opencv_videoio)
 find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
