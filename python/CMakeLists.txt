@@ -11,6 +11,10 @@ target_compile_options(loopdetect_python PRIVATE ${LOOPDETECT_WARNINGS})
 set(LOOPDETECT_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages"
     CACHE STRING "Where `cmake --install` puts the Python module (relative to CMAKE_INSTALL_PREFIX, or absolute)")
 install(TARGETS loopdetect_python LIBRARY DESTINATION ${LOOPDETECT_PYTHON_INSTALL_DIR})
+# loopdetect_dask (distributed sweeps on Dask): pure Python, beside the module in the build tree
+# (copied again whenever it changes) and in the install.
+configure_file(loopdetect_dask.py ${PROJECT_BINARY_DIR}/python/loopdetect_dask.py COPYONLY)
+install(FILES loopdetect_dask.py DESTINATION ${LOOPDETECT_PYTHON_INSTALL_DIR})
 
 if(LOOPDETECT_BUILD_TESTS)
   # pytest of python/tests against the built module; the CLI is the oracle of some tests.

@@ -210,6 +210,27 @@ py::dict MetricsDict(const DetectionMetrics& m) {
                   "fp_by_distance"_a = FalseLoopBandsDict(m.fp_bands));
 }
 
+// The inverse of MetricsDict (a distributed sweep gathers the metrics of its settings as dicts).
+DetectionMetrics MetricsOf(const py::dict& d) {
+  DetectionMetrics m;
+  m.tp = d["tp"].cast<int>();
+  m.fp = d["fp"].cast<int>();
+  m.fn = d["fn"].cast<int>();
+  m.precision = d["precision"].cast<double>();
+  m.recall = d["recall"].cast<double>();
+  m.f1 = d["f1"].cast<double>();
+  m.frames = d["frames"].cast<int>();
+  m.gt_loop_frames = d["gt_loop_frames"].cast<int>();
+  m.ignored = d["ignored"].cast<int>();
+  const auto b = d["fp_by_distance"].cast<py::dict>();
+  m.fp_bands.radius_to_6m = b["radius_to_6m"].cast<int>();
+  m.fp_bands.from_6_to_10m = b["from_6_to_10m"].cast<int>();
+  m.fp_bands.from_10_to_25m = b["from_10_to_25m"].cast<int>();
+  m.fp_bands.beyond_25m = b["beyond_25m"].cast<int>();
+  m.fp_bands.unknown = b["unknown"].cast<int>();
+  return m;
+}
+
 py::dict AngleStatsDict(const AngleErrorStats& s) {
   return py::dict("count"_a = s.count, "median"_a = s.median_deg, "p90"_a = s.p90_deg);
 }
@@ -681,6 +702,50 @@ void BindRunAndSweep(py::module_& m) {
       "['key=spec', ...]); writes the CLI's files when `out` is given; returns summary.json's numbers plus `points`, "
       "one dict per setting (pr.csv's row: setting, values, tp, fp, fn, precision, recall, f1, fp_by_distance, ...)");
 
+  // The pieces of sweep() a distributed sweep (loopdetect_dask) runs on its own: the grid, and the
+  // writer of the gathered points (the same code as sweep(), so the same bytes).
+  m.def(
+      "_sweep_grid",
+      [](const py::object& params) {
+        std::vector<cli::SweepParam> parsed;
+        for (const std::string& text : SweepParams(params)) parsed.push_back(cli::ParseSweepParam(text));
+        if (parsed.empty()) throw InvalidArgumentError("sweep needs at least one parameter");
+        std::vector<std::string> keys;
+        for (const cli::SweepParam& p : parsed) keys.push_back(p.key);
+        return py::make_tuple(keys, cli::SweepGrid(parsed));
+      },
+      "params"_a, "(keys, grid): the parameters' keys and the grid's rows of values, as sweep() expands them");
+  m.def(
+      "_write_sweep_tables",
+      [](const std::string& config, const py::object& params, const py::list& rows, const std::string& ground_truth,
+         double seconds, std::size_t verifications, std::size_t reused, const std::string& out,
+         const std::string& dataset_root, const std::string& sequence, const std::string& vocab, const py::object& set) {
+        const RunConfig base = LoadRunConfig(config, CommonOverrides(dataset_root, sequence, vocab, set));
+        cli::SweepResult result;
+        for (const std::string& text : SweepParams(params)) {
+          cli::SweepParam p = cli::ParseSweepParam(text);
+          p.values.clear();  // the header only: the rows are the settings that completed
+          result.params.push_back(p);
+        }
+        for (const auto& row : rows) {
+          const auto pair = row.cast<py::tuple>();
+          auto values = pair[0].cast<std::vector<std::string>>();
+          if (values.size() != result.params.size()) throw InvalidArgumentError("sweep row: one value per parameter expected");
+          result.points.push_back({cli::SweepSettingText(result.params, values), MetricsOf(pair[1].cast<py::dict>())});
+          result.grid.push_back(std::move(values));
+        }
+        result.summary = SummarisePr(result.points);
+        result.ground_truth = ground_truth;
+        result.seconds = seconds;
+        result.replay.verifications = verifications;
+        result.replay.reused = reused;
+        cli::WriteSweepTables(out, base, result);
+        return SweepDict(result);
+      },
+      "config"_a, "params"_a, "rows"_a, "ground_truth"_a, "seconds"_a, "verifications"_a, "reused"_a, "out"_a,
+      "dataset_root"_a = "", "sequence"_a = "", "vocab"_a = "", "set"_a = py::none(),
+      "pr.csv, summary.json, pr.png, config.yaml, report.md of gathered rows [(values, metrics dict), ...]");
+
   py::class_<cli::SweepSequence>(m, "SweepSequence",
                                  "A sequence's threshold-independent work (features, vocabulary, replay cache), computed "
                                  "once; evaluate() scores one setting on it (what sweep() does per setting). Settings may "
@@ -720,6 +785,17 @@ void BindRunAndSweep(py::module_& m) {
             return ResultList(results);
           },
           "setting"_a = py::none(), "Every frame's Result with one setting (loops.csv of `run --set ...`)")
+      .def(
+          "_write_sequence_files",
+          [](const cli::SweepSequence& s, const py::object& setting, const std::string& setting_text, const std::string& out) {
+            const RunConfig c = SettingOf(s, setting);
+            py::gil_scoped_release release;
+            std::string source;
+            const auto truth = cli::BuildGroundTruth(c, s.dataset(), &source);
+            cli::WriteSweepSequenceFiles(out, s, setting_text, s.Replay(c), truth);
+          },
+          "setting"_a, "setting_text"_a, "out"_a,
+          "trajectory.png of one setting and the vocabulary trained on the sequence (if any), as sweep() writes them")
       .def("__len__", [](const cli::SweepSequence& s) { return s.dataset().size(); })
       .def_property_readonly("replay_stats", [](const cli::SweepSequence& s) {
         const ReplayCacheStats stats = s.replay_stats();

@@ -5,7 +5,8 @@ set -euo pipefail
 packages=(build-essential cmake pkg-config libopencv-dev libeigen3-dev libceres-dev libyaml-cpp-dev
           libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev zlib1g-dev
           clang-14 libclang-rt-14-dev   # libFuzzer and sanitizer runtimes for tools/fuzz.sh
-          pybind11-dev python3-dev python3-pytest python3-numpy python3-matplotlib python3-pil)  # the Python module (python/), for /usr/bin/python3
+          pybind11-dev python3-dev python3-pytest python3-numpy python3-matplotlib python3-pil  # the Python module (python/), for /usr/bin/python3
+          python3-distributed)  # loopdetect_dask (distributed sweeps, python/loopdetect_dask.py)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -158,6 +158,69 @@ DetectionMetrics SweepSequence::Evaluate(const RunConfig& setting, std::string* 
   return loopdetect::Evaluate(DetectedPairs(results), static_cast<int>(results.size()), *truth);
 }
 
+std::string SweepSettingText(const std::vector<SweepParam>& params, const std::vector<std::string>& values) {
+  std::string setting;
+  for (std::size_t p = 0; p < params.size(); ++p) setting += (p ? " " : "") + params[p].key + "=" + values.at(p);
+  return setting;
+}
+
+int SweepShownSetting(const PrSummary& summary) {
+  return summary.best_recall_at_full_precision_index >= 0 ? summary.best_recall_at_full_precision_index : summary.best_f1_index;
+}
+
+void WriteSweepTables(const std::string& out, const RunConfig& base, const SweepResult& result) {
+  const std::vector<SweepParam>& params = result.params;
+  const auto& grid = result.grid;
+  const std::vector<PrPoint>& points = result.points;
+  const PrSummary& summary = result.summary;
+  if (points.empty() || grid.size() != points.size()) throw InvalidArgumentError("sweep outputs: no settings, or a grid row per point missing");
+  std::filesystem::create_directories(out);
+  std::vector<std::string> labels;
+  for (const auto& values : grid) {
+    std::string label;
+    for (std::size_t p = 0; p < params.size(); ++p) label += (p ? "," : "") + values.at(p);
+    labels.push_back(label);
+  }
+  std::ostringstream csv;
+  for (const SweepParam& p : params) csv << p.key << ',';
+  // The false-loop bands come after the columns that were there first, so that readers by position keep working.
+  csv << "tp,fp,fn,precision,recall,f1,fp_radius_to_6m,fp_6_to_10m,fp_10_to_25m,fp_beyond_25m,fp_unknown\n";
+  for (std::size_t s = 0; s < points.size(); ++s) {
+    for (const std::string& v : grid[s]) csv << v << ',';
+    const DetectionMetrics& m = points[s].metrics;
+    const FalseLoopBands& b = m.fp_bands;
+    char row[256];
+    std::snprintf(row, sizeof(row), "%d,%d,%d,%.6f,%.6f,%.6f,%d,%d,%d,%d,%d\n", m.tp, m.fp, m.fn, m.precision, m.recall, m.f1,
+                  b.radius_to_6m, b.from_6_to_10m, b.from_10_to_25m, b.beyond_25m, b.unknown);
+    csv << row;
+  }
+  internal::WriteFileAtomically(out + "/pr.csv", csv.str());
+  auto setting_of = [&](int index) { return index < 0 ? std::string("null") : Json(points[static_cast<std::size_t>(index)].setting); };
+  std::ostringstream json;
+  json << "{\n  \"settings\": " << points.size()
+       << ",\n  \"best_recall_at_full_precision\": " << FormatNumber("%.10g", summary.best_recall_at_full_precision)
+       << ",\n  \"best_recall_at_full_precision_setting\": " << setting_of(summary.best_recall_at_full_precision_index)
+       << ",\n  \"best_f1\": " << FormatNumber("%.10g", summary.best_f1)
+       << ",\n  \"best_f1_setting\": " << setting_of(summary.best_f1_index)
+       << ",\n  \"area_under_pr_curve\": " << FormatNumber("%.10g", summary.area_under_curve)
+       << ",\n  \"ground_truth\": " << Json(result.ground_truth)
+       << ",\n  \"seconds\": " << FormatNumber("%.10g", result.seconds)
+       << ",\n  \"verifications\": " << result.replay.verifications
+       << ",\n  \"verifications_reused\": " << result.replay.reused << "\n}\n";
+  internal::WriteFileAtomically(out + "/summary.json", json.str());
+  const std::string name = std::filesystem::path(base.dataset.root).filename().string();
+  WritePrPlot(out + "/pr.png", "precision / recall over " + params[0].key + " (" + name + ")", points, labels);
+  internal::WriteFileAtomically(out + "/config.yaml", ConfigToYaml(base));
+  WriteSweepReport(out, base, points, summary, SweepShownSetting(summary), result.seconds);
+}
+
+void WriteSweepSequenceFiles(const std::string& out, const SweepSequence& sequence, const std::string& setting_text,
+                             const std::vector<DetectionResult>& results, const std::optional<GroundTruth>& truth) {
+  std::filesystem::create_directories(out);
+  SaveTrainedVocabulary(sequence.base(), sequence.vocabulary(), out);
+  WriteTrajectoryPlot(out + "/trajectory.png", "loops at " + setting_text, sequence.dataset(), results, truth);
+}
+
 SweepResult RunSweepJob(const SweepRequest& args, std::ostream* out) {
   SweepResult result;
   std::vector<SweepParam>& params = result.params;
@@ -179,7 +242,6 @@ SweepResult RunSweepJob(const SweepRequest& args, std::ostream* out) {
 
   const SweepSequence sequence(base, args.cache);
   const Dataset& dataset = sequence.dataset();
-  const auto& vocabulary = sequence.vocabulary();
   for (const RunConfig& c : configs) sequence.CheckSetting(c);
 
   // Every setting's ground truth, before the detector runs: built once for the settings that
@@ -215,16 +277,9 @@ SweepResult RunSweepJob(const SweepRequest& args, std::ostream* out) {
   });
   bar.Finish();
   std::vector<PrPoint>& points = result.points;
-  std::vector<std::string> labels;
-  for (std::size_t s = 0; s < configs.size(); ++s) {
-    std::string setting, label;
-    for (std::size_t p = 0; p < params.size(); ++p) {
-      setting += (p ? " " : "") + params[p].key + "=" + grid[s][p];
-      label += (p ? "," : "") + grid[s][p];
-    }
-    points.push_back({setting, Evaluate(DetectedPairs(results[s]), static_cast<int>(results[s].size()), *truths[truth_of[s]])});
-    labels.push_back(label);
-  }
+  for (std::size_t s = 0; s < configs.size(); ++s)
+    points.push_back({SweepSettingText(params, grid[s]),
+                      Evaluate(DetectedPairs(results[s]), static_cast<int>(results[s].size()), *truths[truth_of[s]])});
   const double seconds = internal::SecondsSince(start);
   result.summary = SummarisePr(points);
   const PrSummary& summary = result.summary;
@@ -233,42 +288,9 @@ SweepResult RunSweepJob(const SweepRequest& args, std::ostream* out) {
   result.replay = sequence.replay_stats();
 
   if (!args.out.empty()) {
-    std::ostringstream csv;
-    for (const SweepParam& p : params) csv << p.key << ',';
-    // The false-loop bands come after the columns that were there first, so that readers by position keep working.
-    csv << "tp,fp,fn,precision,recall,f1,fp_radius_to_6m,fp_6_to_10m,fp_10_to_25m,fp_beyond_25m,fp_unknown\n";
-    for (std::size_t s = 0; s < points.size(); ++s) {
-      for (const std::string& v : grid[s]) csv << v << ',';
-      const DetectionMetrics& m = points[s].metrics;
-      const FalseLoopBands& b = m.fp_bands;
-      char row[256];
-      std::snprintf(row, sizeof(row), "%d,%d,%d,%.6f,%.6f,%.6f,%d,%d,%d,%d,%d\n", m.tp, m.fp, m.fn, m.precision, m.recall, m.f1,
-                    b.radius_to_6m, b.from_6_to_10m, b.from_10_to_25m, b.beyond_25m, b.unknown);
-      csv << row;
-    }
-    SaveTrainedVocabulary(base, vocabulary, args.out);
-    internal::WriteFileAtomically(args.out + "/pr.csv", csv.str());
-    auto setting_of = [&](int index) { return index < 0 ? std::string("null") : Json(points[static_cast<std::size_t>(index)].setting); };
-    std::ostringstream json;
-    json << "{\n  \"settings\": " << points.size()
-         << ",\n  \"best_recall_at_full_precision\": " << FormatNumber("%.10g", summary.best_recall_at_full_precision)
-         << ",\n  \"best_recall_at_full_precision_setting\": " << setting_of(summary.best_recall_at_full_precision_index)
-         << ",\n  \"best_f1\": " << FormatNumber("%.10g", summary.best_f1)
-         << ",\n  \"best_f1_setting\": " << setting_of(summary.best_f1_index)
-         << ",\n  \"area_under_pr_curve\": " << FormatNumber("%.10g", summary.area_under_curve)
-         << ",\n  \"ground_truth\": " << Json(result.ground_truth)
-         << ",\n  \"seconds\": " << FormatNumber("%.10g", seconds)
-         << ",\n  \"verifications\": " << result.replay.verifications
-         << ",\n  \"verifications_reused\": " << result.replay.reused << "\n}\n";
-    internal::WriteFileAtomically(args.out + "/summary.json", json.str());
-    const std::string name = std::filesystem::path(base.dataset.root).filename().string();
-    WritePrPlot(args.out + "/pr.png", "precision / recall over " + params[0].key + " (" + name + ")", points, labels);
-    const int shown =
-        summary.best_recall_at_full_precision_index >= 0 ? summary.best_recall_at_full_precision_index : summary.best_f1_index;
-    WriteTrajectoryPlot(args.out + "/trajectory.png", "loops at " + points[static_cast<std::size_t>(shown)].setting, dataset,
-                        results[static_cast<std::size_t>(shown)], truths[truth_of[static_cast<std::size_t>(shown)]]);
-    internal::WriteFileAtomically(args.out + "/config.yaml", ConfigToYaml(base));
-    WriteSweepReport(args.out, base, points, summary, shown, seconds);
+    WriteSweepTables(args.out, base, result);
+    const auto shown = static_cast<std::size_t>(SweepShownSetting(summary));
+    WriteSweepSequenceFiles(args.out, sequence, points[shown].setting, results[shown], truths[truth_of[shown]]);
   }
   if (!out) return result;
 

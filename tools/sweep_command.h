@@ -87,6 +87,24 @@ struct SweepResult {
   ReplayCacheStats replay;
 };
 
+// A setting's name in pr.csv's plot, summary.json and report.md: "key=value key2=value2".
+std::string SweepSettingText(const std::vector<SweepParam>& params, const std::vector<std::string>& values);
+
+// Writes pr.csv, summary.json, pr.png, config.yaml and report.md of `result` (params, grid,
+// points, summary, ground_truth, seconds, replay) into `out`: all RunSweepJob writes but the
+// sequence's own files (WriteSweepSequenceFiles). A distributed sweep that gathers the same
+// points calls it too, so that its files are the local sweep's bytes.
+void WriteSweepTables(const std::string& out, const RunConfig& base, const SweepResult& result);
+
+// The setting RunSweepJob draws on trajectory.png: the best recall at 100% precision, else the
+// best F1 (-1 for an empty sweep).
+int SweepShownSetting(const PrSummary& summary);
+
+// trajectory.png of setting `setting_text` (its detector `results` and ground truth) and the
+// vocabulary trained on the sequence, if any (SaveTrainedVocabulary), into `out`.
+void WriteSweepSequenceFiles(const std::string& out, const SweepSequence& sequence, const std::string& setting_text,
+                             const std::vector<DetectionResult>& results, const std::optional<GroundTruth>& truth);
+
 // Runs the grid and, when request.out is set, writes pr.csv, summary.json, pr.png,
 // trajectory.png, config.yaml and report.md into it; with `summary` also prints the summary there.
 SweepResult RunSweepJob(const SweepRequest& request, std::ostream* summary);

@@ -1,0 +1,126 @@
+"""loopdetect_dask.sweep on a local Dask cluster (2 worker processes) against the CLI's own
+`loopdetect sweep` of the same grid (the oracle): the same files, also when a worker dies
+mid-run; a bad setting becomes an error row while the others complete."""
+import json
+import os
+import subprocess
+
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+import loopdetect_dask  # noqa: E402  (after the skip: it imports distributed)
+from conftest import SAMPLE_CONFIG, cli_path, read_csv  # noqa: E402
+
+GRID = {"detector.alpha": [0.1, 0.3], "verification.min_inliers": [25, 50]}
+TIMEOUT_S = 90  # per sweep (the whole module takes ~30 s on 2 loaded cores)
+# summary.json fields that legitimately differ: wall time, and the replay caches' counts (one
+# cache per worker, so more verifications and fewer reuses than one shared cache).
+VARYING = ("seconds", "verifications", "verifications_reused")
+
+
+@pytest.fixture(scope="module")
+def client():
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                       dashboard_address=None, timeout=60)
+    c = distributed.Client(cluster, timeout=60)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def cli_sweep(out, grid, cache):
+    args = [cli_path(), "sweep", "--config", SAMPLE_CONFIG, "--cache", str(cache), "--out", str(out)]
+    for key, values in grid.items():
+        args += ["--param", f"{key}={','.join(str(v) for v in values)}"]
+    subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return out
+
+
+@pytest.fixture(scope="module")
+def local(tmp_path_factory):
+    return cli_sweep(tmp_path_factory.mktemp("local"), GRID, tmp_path_factory.mktemp("local_cache"))
+
+
+def assert_same_outputs(got, want):
+    for name in ("pr.csv", "pr.png", "trajectory.png", "config.yaml"):
+        assert (got / name).read_bytes() == (want / name).read_bytes(), name
+    got_summary, want_summary = json.loads((got / "summary.json").read_text()), json.loads((want / "summary.json").read_text())
+    assert set(got_summary) == set(want_summary)
+    for key in want_summary:
+        if key not in VARYING:
+            assert got_summary[key] == want_summary[key], key
+    # The same text but for the numbers that vary.
+    strip = lambda text: [line for line in text.splitlines() if not any(f'"{k}"' in line for k in VARYING)]  # noqa: E731
+    assert strip((got / "summary.json").read_text()) == strip((want / "summary.json").read_text())
+    assert not (got / "errors.csv").exists()
+
+
+def test_distributed_sweep_writes_the_local_sweeps_files(client, local, tmp_path):
+    out = tmp_path / "dask"
+    results = loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid=GRID, out=str(out), cache=str(tmp_path / "cache"),
+                                    timeout=TIMEOUT_S)
+    assert len(results) == 1 and results[0]["errors"] == [] and results[0]["out"] == str(out)
+    assert_same_outputs(out, local)
+    rows = read_csv(local / "pr.csv")
+    assert [p["tp"] for p in results[0]["points"]] == [int(r["tp"]) for r in rows]
+    assert [p["setting"] for p in results[0]["points"]] == [
+        f"detector.alpha={r['detector.alpha']} verification.min_inliers={r['verification.min_inliers']}" for r in rows]
+    # Every worker that ran a setting verified in its own cache: at least the local sweep's count.
+    assert results[0]["verifications"] >= json.loads((local / "summary.json").read_text())["verifications"]
+    # The shared cache folder holds the features, extracted once (by the prepare task).
+    assert len(list((tmp_path / "cache").glob("features_*"))) == 1
+
+
+def test_a_worker_killed_mid_run_loses_only_its_task(client, local, tmp_path):
+    marker = str(tmp_path / "killed_once")
+
+    def kill_first_worker(setting):  # pickled by value (a local function): runs on the workers
+        try:
+            fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            return
+        os.close(fd)
+        os._exit(1)  # the worker process dies in the middle of a setting task
+
+    workers_before = set(client.scheduler_info()["workers"])
+    out = tmp_path / "dask"
+    results = loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid=GRID, out=str(out), cache=str(tmp_path / "cache"),
+                                    timeout=TIMEOUT_S, _task_hook=kill_first_worker)
+    assert os.path.exists(marker), "no worker was killed"
+    assert results[0]["errors"] == []
+    assert_same_outputs(out, local)
+    # The nanny replaced the dead worker (a new address), so one of the two is new.
+    client.wait_for_workers(2, timeout=60)
+    assert set(client.scheduler_info()["workers"]) != workers_before
+
+
+def test_a_bad_setting_is_an_error_row_and_the_rest_completes(client, tmp_path):
+    grid = {"detector.alpha": [0.1, 0.3], "verification.min_inliers": [25, 4, 50]}  # 4 < 8: refused
+    out = tmp_path / "dask"
+    results = loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid=grid, out=str(out), cache=str(tmp_path / "cache"),
+                                    timeout=TIMEOUT_S)
+    errors = results[0]["errors"]
+    assert [e["setting"] for e in errors] == ["detector.alpha=0.1 verification.min_inliers=4",
+                                              "detector.alpha=0.3 verification.min_inliers=4"]
+    assert all("min_inliers must be >= 8" in e["error"] and e["error"].startswith("ConfigError") for e in errors)
+    assert read_csv(out / "errors.csv") == [
+        {"detector.alpha": a, "verification.min_inliers": "4", "error": e["error"]} for a, e in zip(("0.1", "0.3"), errors)]
+    # The other four settings: what the local sweep of them writes.
+    good = cli_sweep(tmp_path / "local_good", GRID, tmp_path / "local_cache")
+    assert results[0]["settings"] == 4
+    assert (out / "pr.csv").read_bytes() == (good / "pr.csv").read_bytes()
+
+
+def test_several_sequences_and_argument_errors(client, local, tmp_path):
+    # The same sequence twice under two names: two folders, each the local sweep's files.
+    results = loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid=GRID, out=str(tmp_path / "dask"),
+                                    sequences=[{"name": "a", "sequence": "00"}, {"name": "b", "sequence": "00"}],
+                                    cache=str(tmp_path / "cache"), timeout=TIMEOUT_S)
+    assert [r["name"] for r in results] == ["a", "b"]
+    for name in ("a", "b"):
+        assert (tmp_path / "dask" / name / "pr.csv").read_bytes() == (local / "pr.csv").read_bytes()
+    with pytest.raises(ValueError, match="names must differ"):
+        loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid=GRID, out=str(tmp_path / "x"), sequences=["00", "00"])
+    with pytest.raises(ValueError, match="only detector"):
+        loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid={"features.num_features": [500]}, out=str(tmp_path / "x"))
