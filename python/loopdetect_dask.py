@@ -171,7 +171,26 @@ def _error_text(exception):
     return f"{type(exception).__name__}: {exception}"
 
 
-def sweep(client, config, grid, out, sequences=None, cache="", set=None, retries=2, timeout=None, _task_hook=None):
+def _preferred_workers(keys, rows, workers):
+    """Per setting, the worker it should rather run on (None: no preference): the settings sorted
+    by their verification.* values, cut into one contiguous block per worker. A worker's replay
+    cache answers a verification only if it made it with the same verification options, so
+    settings that share them share verifications when they run on the same worker (the demo's
+    12 alpha x 4 min_inliers grid on 2 workers: 31538 verifications spread anyhow, 18003 so, as
+    many as the local sweep's). A hint only
+    (allow_other_workers: idle workers still steal; results do not depend on where a task runs)."""
+    if len(workers) < 2:
+        return [None] * len(rows)
+    group = [tuple(v for k, v in zip(keys, values) if k.startswith("verification.")) for values in rows]
+    order = sorted(range(len(rows)), key=lambda i: (group[i], i))
+    preferred = [None] * len(rows)
+    for rank, i in enumerate(order):
+        preferred[i] = workers[rank * len(workers) // len(rows)]
+    return preferred
+
+
+def sweep(client, config, grid, out, sequences=None, cache="", set=None, retries=2, timeout=None, locality=True,
+          _task_hook=None):
     """`loopdetect sweep` of `grid` ({key: [values] or "start:stop:step"}, as loopdetect.sweep's
     params) over each sequence, on the Dask `client`'s workers.
 
@@ -179,7 +198,8 @@ def sweep(client, config, grid, out, sequences=None, cache="", set=None, retries
     (dataset.sequence) or dicts {name, dataset_root, sequence, vocab, set}, each written into
     out/<name>. cache: the shared feature / vocabulary cache folder (see the module's doc).
     set: overrides for every sequence. retries: Dask retries of a task that raised an unexpected
-    error. timeout: seconds to wait for the grid (TimeoutError after). _task_hook: a callable run
+    error. timeout: seconds to wait for the grid (TimeoutError after). locality: steer settings
+with the same verification.* values to the same worker (_preferred_workers). _task_hook: a callable run
     at the start of every setting task with its setting (tests use it to kill a worker).
 
     Returns one dict per sequence: loopdetect.sweep's (summary.json's numbers and `points`, the
@@ -190,12 +210,15 @@ def sweep(client, config, grid, out, sequences=None, cache="", set=None, retries
     specs = _sequence_specs(config, sequences, set, cache)
     start = time.monotonic()
 
+    workers = sorted(client.scheduler_info()["workers"]) if locality else []
+    preferred = _preferred_workers(keys, rows, workers)
     # Every sequence's prepare task, then its settings: all submitted before anything is awaited.
     submitted = []
     for name, spec in specs:
         prepared = client.submit(_prepare_task, spec, retries=retries, pure=False)
-        futures = [client.submit(_evaluate_task, spec, setting, prepared, _task_hook, retries=retries, pure=False)
-                   for setting in settings]
+        futures = [client.submit(_evaluate_task, spec, setting, prepared, _task_hook, retries=retries, pure=False,
+                                 **({} if worker is None else {"workers": [worker], "allow_other_workers": True}))
+                   for setting, worker in zip(settings, preferred)]
         submitted.append((name, spec, prepared, futures))
 
     deadline = None if timeout is None else start + timeout
@@ -204,6 +227,16 @@ def sweep(client, config, grid, out, sequences=None, cache="", set=None, retries
         left = None if deadline is None else max(0.0, deadline - time.monotonic())
         return future.result(timeout=left)
 
+    try:
+        return _gather(client, keys, rows, settings, grid, out, submitted, wait, start, retries)
+    except BaseException:
+        # A timeout or an interrupt: nothing of this sweep keeps running on the cluster.
+        client.cancel([f for _, _, prepared, futures in submitted for f in [prepared] + futures])
+        raise
+
+
+def _gather(client, keys, rows, settings, grid, out, submitted, wait, start, retries):
+    """Waits for every setting task, writes each sequence's folder, returns sweep()'s list."""
     results = []
     for name, spec, prepared, futures in submitted:
         folder = out if name is None else os.path.join(out, name)

@@ -122,5 +122,8 @@ def test_several_sequences_and_argument_errors(client, local, tmp_path):
         assert (tmp_path / "dask" / name / "pr.csv").read_bytes() == (local / "pr.csv").read_bytes()
     with pytest.raises(ValueError, match="names must differ"):
         loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid=GRID, out=str(tmp_path / "x"), sequences=["00", "00"])
+    with pytest.raises(TimeoutError):  # the sweep's tasks are cancelled
+        loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid=GRID, out=str(tmp_path / "x"),
+                              cache=str(tmp_path / "cache_timeout"), timeout=0.01)
     with pytest.raises(ValueError, match="only detector"):
         loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid={"features.num_features": [500]}, out=str(tmp_path / "x"))
