@@ -284,6 +284,8 @@ def _gather(client, keys, rows, settings, grid, out, submitted, wait, start, ret
                 writer.writerow([e["values"][k] for k in keys] + [e["error"]])
             with open(os.path.join(folder, "errors.csv"), "w") as f:
                 f.write(text.getvalue())
+        elif os.path.exists(os.path.join(folder, "errors.csv")):
+            os.remove(os.path.join(folder, "errors.csv"))  # an earlier sweep's into the same folder
         result["errors"] = errors
         result["out"] = folder
         if name is not None:

@@ -110,6 +110,10 @@ def test_a_bad_setting_is_an_error_row_and_the_rest_completes(client, tmp_path):
     good = cli_sweep(tmp_path / "local_good", GRID, tmp_path / "local_cache")
     assert results[0]["settings"] == 4
     assert (out / "pr.csv").read_bytes() == (good / "pr.csv").read_bytes()
+    # A later sweep into the same folder without errors leaves no stale errors.csv.
+    again = loopdetect_dask.sweep(client, config=SAMPLE_CONFIG, grid=GRID, out=str(out), cache=str(tmp_path / "cache"),
+                                  timeout=TIMEOUT_S)
+    assert again[0]["errors"] == [] and not (out / "errors.csv").exists()
 
 
 def test_several_sequences_and_argument_errors(client, local, tmp_path):
