@@ -12,6 +12,7 @@
 #include "loopdetect/core/names.h"
 #include "loopdetect/descriptor_set.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/features/grey_image.h"
 #include "loopdetect/features/image_file.h"
 
 namespace loopdetect {
@@ -90,18 +91,6 @@ void DescriptorExtractorOptions::Check() const {
 
 namespace {
 
-cv::Mat ToGrey8(const cv::Mat& image) {
-  if (image.empty()) throw InvalidArgumentError("DescriptorExtractor: empty image");
-  cv::Mat grey;
-  switch (image.type()) {
-    case CV_8UC1: grey = image; break;
-    case CV_8UC3: cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY); break;
-    case CV_8UC4: cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY); break;
-    case CV_16UC1: image.convertTo(grey, CV_8U, 1.0 / 257.0); break;
-    default: throw InvalidArgumentError("DescriptorExtractor: unsupported pixel type " + std::to_string(image.type()));
-  }
-  return grey;
-}
 
 // Keeps the `n` strongest keypoints (ties: input order), as cv::KeyPointsFilter::retainBest
 // does not promise a stable order.
@@ -263,7 +252,7 @@ const DescriptorExtractorOptions& DescriptorExtractor::options() const { return 
 
 DescriptorSet DescriptorExtractor::Extract(const cv::Mat& image) const {
   const DescriptorExtractorOptions& o = impl_->options;
-  cv::Mat grey = ToGrey8(image);
+  cv::Mat grey = internal::ToGrey8(image);
   if (impl_->clahe) {
     cv::Mat eq;
     impl_->clahe->apply(grey, eq);

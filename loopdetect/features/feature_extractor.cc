@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "loopdetect/errors.h"
+#include "loopdetect/features/grey_image.h"
 #include "loopdetect/features/image_file.h"
 
 namespace loopdetect {
@@ -46,7 +47,7 @@ FeatureExtractor& FeatureExtractor::operator=(FeatureExtractor&&) noexcept = def
 
 const FeatureExtractorOptions& FeatureExtractor::options() const { return impl_->options; }
 
-namespace {
+namespace internal {
 
 cv::Mat ToGrey8(const cv::Mat& image) {
   if (image.empty()) throw InvalidArgumentError("cannot extract features from an empty image");
@@ -70,10 +71,10 @@ cv::Mat ToGrey8(const cv::Mat& image) {
   return grey;
 }
 
-}  // namespace
+}  // namespace internal
 
 Features FeatureExtractor::Extract(const cv::Mat& image) const {
-  cv::Mat grey = ToGrey8(image);
+  cv::Mat grey = internal::ToGrey8(image);
   if (impl_->clahe) {
     cv::Mat equalised;
     impl_->clahe->apply(grey, equalised);
