@@ -234,7 +234,8 @@ TEST(CliCheckpoint, AFailedCheckpointSaveLeavesThePreviousCheckpointIntact) {
 TEST(CliDeterminism, LoopsCsvIsByteIdenticalAcrossRunsPipeliningAndThreadCounts) {
   test::TempDir dir;
   const Outcome a = RunCli(DemoRun(dir.file("a"), "--set run.threads=2"));
-  const Outcome b = RunCli(DemoRun(dir.file("b"), "--set run.threads=2"));
+  // b: the extraction thread at most one frame ahead (a's runs up to run.pipeline_frames ahead).
+  const Outcome b = RunCli(DemoRun(dir.file("b"), "--set run.threads=2 --set run.pipeline_frames=1"));
   const Outcome c = RunCli(DemoRun(dir.file("c"), "--set run.pipelined=false --set run.threads=1"));
   ASSERT_EQ(a.exit_code, 0) << a.output;
   ASSERT_EQ(b.exit_code, 0) << b.output;

@@ -27,13 +27,15 @@ TEST(Config, ValuesFromTheFileAndOverridesAreApplied) {
   EXPECT_EQ(c.detector.k, 2);
   EXPECT_EQ(c.detector.verification.min_inliers, 20);
   EXPECT_DOUBLE_EQ(c.ground_truth.radius_m, 4.0);  // default kept
+  EXPECT_EQ(c.pipeline_frames, 256);                // default kept
+  EXPECT_EQ(LoadRunConfig(path, {"run.pipeline_frames=7"}).pipeline_frames, 7);
 }
 
 TEST(Config, EveryUnknownKeyWrongTypeAndOutOfRangeValueIsListedAtOnce) {
   test::TempDir dir;
   const std::string path = Write(dir, "detector:\n  alpha: lots\n  k: -1\n  bogus: 3\nfeatures:\n  num_features: 0\n");
   try {
-    LoadRunConfig(path, {"verification.ratio=2", "nope.key=1"});
+    LoadRunConfig(path, {"verification.ratio=2", "nope.key=1", "run.pipeline_frames=0"});
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string what = e.what();
@@ -44,7 +46,8 @@ TEST(Config, EveryUnknownKeyWrongTypeAndOutOfRangeValueIsListedAtOnce) {
     EXPECT_NE(what.find("\n  detector: k must be >= 0 (got -1)"), std::string::npos) << what;
     EXPECT_NE(what.find("\n  features: num_features must be >= 1 (got 0)"), std::string::npos) << what;
     EXPECT_NE(what.find("\n  verification: ratio must be in (0, 1] (got 2.000000)"), std::string::npos) << what;
-    EXPECT_GE(e.problems().size(), 6u);
+    EXPECT_NE(what.find("--set run.pipeline_frames: pipeline_frames must be in 1..100000, got 0"), std::string::npos) << what;
+    EXPECT_GE(e.problems().size(), 7u);
   }
 }
 

@@ -1,12 +1,15 @@
 #include "tools/feature_pipeline.h"
 
+#include <algorithm>
+
 #include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
 
 namespace loopdetect::cli {
 
-FeaturePipeline::FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded, std::size_t first)
-    : dataset_(dataset), extractor_(options), threaded_(threaded), first_(first) {
+FeaturePipeline::FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded, std::size_t first,
+                                 std::size_t max_ahead)
+    : dataset_(dataset), extractor_(options), threaded_(threaded), first_(first), max_ahead_(std::max<std::size_t>(max_ahead, 1)) {
   if (threaded_) worker_ = std::thread([this] { Produce(); });
 }
 
@@ -48,7 +51,7 @@ void FeaturePipeline::Produce() {
     for (std::size_t i = first_; i < dataset_.size(); ++i) {
       Item item = Extract(i);
       std::unique_lock<std::mutex> lock(mutex_);
-      changed_.wait(lock, [&] { return queue_.size() < 2 || stop_; });
+      changed_.wait(lock, [&] { return queue_.size() < max_ahead_ || stop_; });
       if (stop_) return;
       queue_.push_back(std::move(item));
       changed_.notify_all();

@@ -13,11 +13,12 @@
 
 namespace loopdetect::cli {
 
-// Extracts features on a second thread, at most two frames ahead of the detector.
+// Extracts features on a second thread, at most `max_ahead` frames ahead of the detector.
 class FeaturePipeline {
  public:
   // Frames first, first + 1, ... (a resumed run starts after its checkpoint).
-  FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded, std::size_t first = 0);
+  FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded, std::size_t first = 0,
+                  std::size_t max_ahead = 2);
   ~FeaturePipeline();
   struct Item {
     Features features;
@@ -34,6 +35,7 @@ class FeaturePipeline {
   const FeatureExtractor extractor_;
   const bool threaded_;
   const std::size_t first_;
+  const std::size_t max_ahead_;
   std::thread worker_;
   std::mutex mutex_;
   std::condition_variable changed_;

@@ -56,6 +56,11 @@ struct RunConfig {
   std::string ground_truth_pairs;
   // Extract frame t+1 on a second thread while frame t is queried and verified (same results).
   bool pipelined = true;
+  // With `pipelined`: how many frames the extraction thread may run ahead of the detector, at
+  // most (frames; about 56 KB each at 1000 ORB features). Deep enough to absorb a loop segment,
+  // where the detector's pose work takes longer than extracting a frame for hundreds of frames
+  // in a row while the frames between loops take far less. Never changes a result.
+  int pipeline_frames = 256;
 };
 
 // Reads `path` (YAML mapping of sections), then applies `overrides` ("key=value"), then checks

@@ -330,6 +330,13 @@ std::vector<Binding> MakeBindings() {
   // run
   b.push_back(Bind("run.pipelined", [](RunConfig& c, const std::string& v) { c.pipelined = ParseBool(v); },
                    [](const RunConfig& c) { return std::string(c.pipelined ? "true" : "false"); }));
+  b.push_back(Bind("run.pipeline_frames",
+                   [](RunConfig& c, const std::string& v) {
+                     const long long n = ParseInteger(v);
+                     if (n < 1 || n > 100000) throw InvalidArgumentError("pipeline_frames must be in 1..100000, got " + v);
+                     c.pipeline_frames = static_cast<int>(n);
+                   },
+                   [](const RunConfig& c) { return std::to_string(c.pipeline_frames); }));
   // Threads for training the in-sequence vocabulary and extracting its features (0 = every
   // core). Like run.pipelined it changes how fast, never what: results do not depend on it.
   b.push_back(Bind("run.threads",
