@@ -3,6 +3,7 @@
 // and the queries of a dataset against it.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,6 +15,10 @@
 #include "loopdetect/retrieval_datasets.h"
 #include "loopdetect/vocabulary.h"
 
+namespace cv {
+class Mat;
+}
+
 namespace loopdetect::cli {
 
 struct RetrievalFeatures {
@@ -23,6 +28,20 @@ struct RetrievalFeatures {
   double region_ms = 0.0;                           // all query regions together, ms
   double mean_features = 0.0;                       // descriptors per image
 };
+
+// What one worker of ForEachRetrievalImage does with a database image (by index and path) and
+// with a query's region (by query index, the crop of its image).
+struct RetrievalExtraction {
+  std::function<void(std::size_t image, const std::string& path)> image;
+  std::function<void(std::size_t query, const cv::Mat& crop)> region;
+};
+
+// Calls `make_worker` once per chunk of `chunk` jobs on `workers` threads, and its callbacks for
+// every database image and every query with a region (the region clipped to the image, since
+// Oxford's real-valued boxes may overhang it by a fraction of a pixel; an empty clip is skipped),
+// with a progress bar. Fills `image_ms` (per image, ms) and returns the regions' total ms.
+double ForEachRetrievalImage(const RetrievalDataset& dataset, int workers, std::size_t chunk,
+                             const std::function<RetrievalExtraction()>& make_worker, std::vector<double>* image_ms);
 
 // ORB features of every image on `threads` threads (0 = all cores), with a progress bar; a
 // query with a region is extracted again from its crop (the region clipped to the image), so
@@ -51,5 +70,11 @@ struct RetrievalQueries {
 // frame querying the frames older than its dislocal window. Images beyond the largest database
 // are never added.
 RetrievalQueries RunRetrievalQueries(PlaceIndex* index, const RetrievalDataset& dataset, const RetrievalFeatures& features);
+
+// The loop of RunRetrievalQueries for any index: `add(i)` adds image i (timed as add_ms),
+// `query(q, size)` ranks query q's database of `size` images (timed as query_ms; it describes the
+// query before it starts its own clock, or not at all).
+RetrievalQueries RankRetrievalQueries(const RetrievalDataset& dataset, const std::function<void(std::size_t image)>& add,
+                                      const std::function<std::vector<QueryResult>(std::size_t query, std::size_t size, double* ms)>& query);
 
 }  // namespace loopdetect::cli
