@@ -167,6 +167,9 @@ void AddBenchCommand(CLI::App& app, Action* action) {
   detector->add_option("--max-frames", detector_args->max_frames, "Use only the first N frames");
   detector->add_option("--queries", detector_args->queries, "Queries per database size")->capture_default_str();
   detector->add_option("--database-sizes", detector_args->database_sizes, "Database sizes for the query benchmark")->capture_default_str();
+  detector->add_option("--dloopdetector-times", detector_args->dloopdetector_times,
+                       "DLoopDetector's per-frame times on the same frames (CSV with orb_ms, detect_ms columns): prints the speed-up")
+      ->check(CLI::ExistingFile);
   detector->callback([action, detector_args] { *action = [detector_args] { return RunDetectorBench(*detector_args); }; });
 
   AddSoakBench(root, action);

@@ -4,8 +4,10 @@
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include "loopdetect/config.h"
+#include "loopdetect/dataset/text_table.h"
 #include "loopdetect/core/timing.h"
 #include "loopdetect/dataset.h"
 #include "loopdetect/errors.h"
@@ -52,7 +54,42 @@ double ExtractionWallMs(const RunConfig& config, const Dataset& dataset) {
   return MillisecondsSince(start);
 }
 
+// Wall time of decoding every frame alone (no extraction), one thread.
+double DecodeWallMs(const Dataset& dataset) {
+  ProgressBar bar("decode", dataset.size());
+  const auto start = SteadyClock::now();
+  for (std::size_t i = 0; i < dataset.size(); ++i) {
+    dataset.LoadImage(i);
+    bar.Update(i + 1);
+  }
+  bar.Finish();
+  return MillisecondsSince(start);
+}
+
 }  // namespace
+
+BaselineFrameTimes ReadBaselineFrameTimes(const std::string& path) {
+  const std::vector<internal::TextRow> rows = internal::ReadTextRows(path, ',');
+  if (rows.empty()) throw FormatError(path + ": empty (expected a header with orb_ms and detect_ms, then a row per frame)");
+  const std::vector<std::string>& header = rows[0].fields;
+  const auto column = [&](const char* name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    if (it == header.end()) throw FormatError(internal::AtLine(path, rows[0].line, std::string("no column ") + name + " in the header"));
+    return static_cast<int>(it - header.begin());
+  };
+  const int orb = column("orb_ms"), detect = column("detect_ms");
+  std::vector<double> orb_ms, detect_ms;
+  for (std::size_t r = 1; r < rows.size(); ++r) {
+    orb_ms.push_back(internal::FieldAsDouble(path, rows[r], orb, "orb_ms"));
+    detect_ms.push_back(internal::FieldAsDouble(path, rows[r], detect, "detect_ms"));
+    if (orb_ms.back() < 0.0 || detect_ms.back() < 0.0)
+      throw FormatError(internal::AtLine(path, rows[r].line, "negative time"));
+  }
+  if (orb_ms.empty()) throw FormatError(path + ": a header but no frames");
+  const BaselineFrameTimes times{orb_ms.size(), UpperMedian(orb_ms), UpperMedian(detect_ms)};
+  if (times.orb_ms <= 0.0) throw FormatError(path + ": the median orb_ms is 0 (times in ms expected)");
+  return times;
+}
 
 int RunDetectorBench(const DetectorBenchArgs& args) {
   std::vector<std::string> overrides = args.common.sets;  // --dataset-root and --sequence win over a --set
@@ -60,6 +97,13 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   if (args.max_frames > 0) overrides.push_back("dataset.max_frames=" + std::to_string(args.max_frames));
   const RunConfig config = LoadRunConfig(args.common.config, overrides);
   const Dataset dataset = Dataset::Open(config.dataset);
+  std::optional<BaselineFrameTimes> baseline;
+  if (!args.dloopdetector_times.empty()) {
+    baseline = ReadBaselineFrameTimes(args.dloopdetector_times);
+    if (baseline->frames != dataset.size())
+      throw InvalidArgumentError(args.dloopdetector_times + ": " + std::to_string(baseline->frames) + " frames, the dataset has " +
+                                 std::to_string(dataset.size()) + " (the comparison needs the same frames)");
+  }
   std::shared_ptr<Vocabulary> vocabulary;
   if (config.index.method == IndexMethod::kVocabularyTree) {
     if (args.common.vocabulary.empty()) throw InvalidArgumentError("bench detector: index.method vocabulary_tree needs --vocab FILE");
@@ -99,6 +143,7 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   const double pipelined2_ms = ReplayWallMs(config, dataset, vocabulary, true, 2, &pipelined2);
   const double orb_wall_after_ms = ExtractionWallMs(config, dataset);
   const double orb_wall_ms = 0.5 * (orb_wall_before_ms + orb_wall_after_ms);
+  const double decode_wall_ms = baseline ? DecodeWallMs(dataset) : 0.0;
   const auto same_decisions = [&](const std::vector<DetectionResult>& other) {
     if (other.size() != sequential.size()) return false;
     for (std::size_t i = 0; i < sequential.size(); ++i)
@@ -148,6 +193,21 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
               pipelined2_ms / dataset.size(), pipelined2_ms / orb_wall_ms);
   std::printf("  estimates from the sequential times: lockstep %.2fx, unbounded queue %.2fx ORB alone\n",
               lockstep_ms / orb_wall_ms, std::max(extraction_sum_ms, detector_sum_ms) / orb_wall_ms);
+  if (baseline) {
+    // In units of each system's own ORB median (both run OpenCV's ORB with the same settings),
+    // since the baseline's times come from another run. Decoding is taken out of ours: the
+    // baseline's orb_ms does not hold it.
+    const double n = static_cast<double>(dataset.size());
+    const double ours_ms = std::max(0.0, pipelined_ms - decode_wall_ms) / n;
+    const double ours_orb = ours_ms / UpperMedian(orb_ms);
+    const double theirs_orb = (baseline->orb_ms + baseline->detect_ms) / baseline->orb_ms;
+    std::printf("\nagainst DLoopDetector (%s, medians)\n", args.dloopdetector_times.c_str());
+    std::printf("  DLoopDetector: ORB %.2f + detection %.2f ms a frame  = %.2f x its ORB\n", baseline->orb_ms, baseline->detect_ms,
+                theirs_orb);
+    std::printf("  loopdetect pipelined without decoding (%.2f ms a frame): %.2f ms  = %.2f x its ORB\n", decode_wall_ms / n,
+                ours_ms, ours_orb);
+    std::printf("  loopdetect is %.2fx faster per frame\n", theirs_orb / std::max(1e-9, ours_orb));
+  }
   // 3. Query time as the database grows (bags of the sequence's frames, added in turn); the other
   // methods: `bench index`.
   if (!vocabulary) return identical ? 0 : 1;
