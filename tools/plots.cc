@@ -40,48 +40,74 @@ double NiceStep(double range, int target) {
   return 10 * magnitude;
 }
 
+// The ground-plane frame of a top view (x-z for camera-frame trajectories such as KITTI's, x-y
+// for east-north positions), scaled into the image between the margins.
+struct TopView {
+  int vertical = 2;  // the coordinate drawn upwards
+  double x0 = 0.0, y0 = 0.0, scale = 1.0;
+  int left = 0, baseline = 0;  // image column of x0, row of y0
+  cv::Point operator()(const Eigen::Vector3d& p) const {
+    return cv::Point(static_cast<int>(left + (p[0] - x0) * scale), static_cast<int>(baseline - (p[vertical] - y0) * scale));
+  }
+};
+
+struct Extents {
+  double range[3][2] = {{1e300, -1e300}, {1e300, -1e300}, {1e300, -1e300}};
+  void Grow(const Eigen::Vector3d& p) {
+    for (int a = 0; a < 3; ++a) {
+      range[a][0] = std::min(range[a][0], p[a]);
+      range[a][1] = std::max(range[a][1], p[a]);
+    }
+  }
+  bool empty() const { return range[0][0] > range[0][1]; }
+};
+
+// Draws the grid with metre ticks and the axis labels of `extents` into `img` (margins in
+// pixels) and returns the frame to draw positions in.
+TopView DrawTopViewGrid(cv::Mat& img, const Extents& extents, int left, int right, int top, int bottom) {
+  const int W = img.cols, H = img.rows;
+  const auto& ext = extents.range;
+  TopView view;
+  view.vertical = (ext[2][1] - ext[2][0]) >= (ext[1][1] - ext[1][0]) ? 2 : 1;
+  const double x0 = ext[0][0], x1 = ext[0][1], y0 = ext[view.vertical][0], y1 = ext[view.vertical][1];
+  const double span = std::max({x1 - x0, y1 - y0, 1.0});
+  view.x0 = x0;
+  view.y0 = y0;
+  view.scale = std::min((W - left - right) / std::max(x1 - x0, span * 0.05), (H - top - bottom) / std::max(y1 - y0, span * 0.05));
+  view.left = left;
+  view.baseline = H - bottom;
+  const double step = NiceStep(span, 8);
+  for (double v = std::ceil(x0 / step) * step; v <= x1; v += step) {
+    const int x = static_cast<int>(left + (v - x0) * view.scale);
+    cv::line(img, {x, top}, {x, H - bottom}, kLightGrey, 1);
+    Text(img, FormatNumber("%.0f", v), {x - 12, H - bottom + 18}, 0.4, kGrey);
+  }
+  for (double v = std::ceil(y0 / step) * step; v <= y1; v += step) {
+    const int y = static_cast<int>(H - bottom - (v - y0) * view.scale);
+    cv::line(img, {left, y}, {W - right, y}, kLightGrey, 1);
+    Text(img, FormatNumber("%.0f", v), {8, y + 4}, 0.4, kGrey);
+  }
+  Text(img, std::string("x [m]"), {(W - right) / 2, H - 15}, 0.5, kGrey);
+  Text(img, view.vertical == 2 ? "z [m]" : "y [m]", {8, top - 10}, 0.5, kGrey);
+  return view;
+}
+
 }  // namespace
 
 void WriteTrajectoryPlot(const std::string& path, const std::string& title, const Dataset& dataset,
                          const std::vector<DetectionResult>& results, const std::optional<GroundTruth>& gt) {
   const auto& frames = dataset.frames();
-  double ext[3][2] = {{1e300, -1e300}, {1e300, -1e300}, {1e300, -1e300}};
-  for (const Frame& f : frames) {
-    if (!f.has_position) continue;
-    for (int a = 0; a < 3; ++a) {
-      ext[a][0] = std::min(ext[a][0], f.position[a]);
-      ext[a][1] = std::max(ext[a][1], f.position[a]);
-    }
-  }
+  Extents extents;
+  for (const Frame& f : frames)
+    if (f.has_position) extents.Grow(f.position);
   const int W = 1000, H = 860, left = 70, right = 230, top = 50, bottom = 60;
   cv::Mat img(H, W, CV_8UC3, kWhite);
   Text(img, title, {left, 30}, 0.65, kBlack, 2);
-  if (ext[0][0] > ext[0][1]) {
+  if (extents.empty()) {
     Text(img, "no positions: nothing to draw", {left, H / 2});
     return WritePng(path, img);
   }
-  // Ground plane: x-z for camera-frame trajectories (KITTI), x-y for east-north (GPS).
-  const int vertical = (ext[2][1] - ext[2][0]) >= (ext[1][1] - ext[1][0]) ? 2 : 1;
-  const double x0 = ext[0][0], x1 = ext[0][1], y0 = ext[vertical][0], y1 = ext[vertical][1];
-  const double span = std::max({x1 - x0, y1 - y0, 1.0});
-  const double scale = std::min((W - left - right) / std::max(x1 - x0, span * 0.05), (H - top - bottom) / std::max(y1 - y0, span * 0.05));
-  auto P = [&](const Eigen::Vector3d& p) {
-    return cv::Point(static_cast<int>(left + (p[0] - x0) * scale), static_cast<int>(H - bottom - (p[vertical] - y0) * scale));
-  };
-  // Grid and metre ticks.
-  const double step = NiceStep(span, 8);
-  for (double v = std::ceil(x0 / step) * step; v <= x1; v += step) {
-    const int x = static_cast<int>(left + (v - x0) * scale);
-    cv::line(img, {x, top}, {x, H - bottom}, kLightGrey, 1);
-    Text(img, FormatNumber("%.0f", v), {x - 12, H - bottom + 18}, 0.4, kGrey);
-  }
-  for (double v = std::ceil(y0 / step) * step; v <= y1; v += step) {
-    const int y = static_cast<int>(H - bottom - (v - y0) * scale);
-    cv::line(img, {left, y}, {W - right, y}, kLightGrey, 1);
-    Text(img, FormatNumber("%.0f", v), {8, y + 4}, 0.4, kGrey);
-  }
-  Text(img, std::string("x [m]"), {(W - right) / 2, H - 15}, 0.5, kGrey);
-  Text(img, vertical == 2 ? "z [m]" : "y [m]", {8, top - 10}, 0.5, kGrey);
+  const TopView P = DrawTopViewGrid(img, extents, left, right, top, bottom);
   for (std::size_t i = 1; i < frames.size(); ++i)
     if (frames[i].has_position && frames[i - 1].has_position) cv::line(img, P(frames[i - 1].position), P(frames[i].position), kGrey, 2, cv::LINE_AA);
   int tp = 0, fp = 0, ignored = 0, missed = 0;
@@ -313,42 +339,17 @@ void WriteTimeVsAccuracyPlot(const std::string& path, const std::vector<Benchmar
 
 void WriteTopViewPlot(const std::string& path, const std::string& title, const std::vector<PlotPath>& paths,
                       const std::vector<PlotLink>& links, const std::vector<std::string>& notes) {
-  double ext[3][2] = {{1e300, -1e300}, {1e300, -1e300}, {1e300, -1e300}};
-  for (const PlotPath& p : paths) {
-    for (const Eigen::Vector3d& x : p.positions) {
-      for (int a = 0; a < 3; ++a) {
-        ext[a][0] = std::min(ext[a][0], x[a]);
-        ext[a][1] = std::max(ext[a][1], x[a]);
-      }
-    }
-  }
+  Extents extents;
+  for (const PlotPath& p : paths)
+    for (const Eigen::Vector3d& x : p.positions) extents.Grow(x);
   const int W = 1000, H = 860, left = 70, right = 250, top = 50, bottom = 60;
   cv::Mat img(H, W, CV_8UC3, kWhite);
   Text(img, title, {left, 30}, 0.65, kBlack, 2);
-  if (ext[0][0] > ext[0][1]) {
+  if (extents.empty()) {
     Text(img, "no positions: nothing to draw", {left, H / 2});
     return WritePng(path, img);
   }
-  const int vertical = (ext[2][1] - ext[2][0]) >= (ext[1][1] - ext[1][0]) ? 2 : 1;
-  const double x0 = ext[0][0], x1 = ext[0][1], y0 = ext[vertical][0], y1 = ext[vertical][1];
-  const double span = std::max({x1 - x0, y1 - y0, 1.0});
-  const double scale = std::min((W - left - right) / std::max(x1 - x0, span * 0.05), (H - top - bottom) / std::max(y1 - y0, span * 0.05));
-  auto P = [&](const Eigen::Vector3d& p) {
-    return cv::Point(static_cast<int>(left + (p[0] - x0) * scale), static_cast<int>(H - bottom - (p[vertical] - y0) * scale));
-  };
-  const double step = NiceStep(span, 8);
-  for (double v = std::ceil(x0 / step) * step; v <= x1; v += step) {
-    const int x = static_cast<int>(left + (v - x0) * scale);
-    cv::line(img, {x, top}, {x, H - bottom}, kLightGrey, 1);
-    Text(img, FormatNumber("%.0f", v), {x - 12, H - bottom + 18}, 0.4, kGrey);
-  }
-  for (double v = std::ceil(y0 / step) * step; v <= y1; v += step) {
-    const int y = static_cast<int>(H - bottom - (v - y0) * scale);
-    cv::line(img, {left, y}, {W - right, y}, kLightGrey, 1);
-    Text(img, FormatNumber("%.0f", v), {8, y + 4}, 0.4, kGrey);
-  }
-  Text(img, std::string("x [m]"), {(W - right) / 2, H - 15}, 0.5, kGrey);
-  Text(img, vertical == 2 ? "z [m]" : "y [m]", {8, top - 10}, 0.5, kGrey);
+  const TopView P = DrawTopViewGrid(img, extents, left, right, top, bottom);
   auto colour = [](const std::array<int, 3>& c) { return cv::Scalar(c[0], c[1], c[2]); };
   for (const PlotPath& p : paths) {
     for (std::size_t i = 1; i < p.positions.size(); ++i)
