@@ -1,9 +1,11 @@
 // DescriptorVocabulary: float k-means deterministic for a seed, words found against brute force,
 // DBoW2's k-majority centre on hand-made rows, TF-IDF by hand, kinds refused with both named,
 // the file format's checks; DescriptorDatabase ranks like brute-force scoring.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -119,6 +121,149 @@ TEST(DescriptorVocabulary, ARowLandsInTheWordOfItsNearestCentreByBruteForce) {
       const WordId w = binary ? v.Quantize(probes[0].binary_row(i)) : v.Quantize(probes[0].float_row(i));
       EXPECT_NE(std::find(nearest.begin(), nearest.end(), w), nearest.end()) << (binary ? "binary " : "float ") << i;
     }
+  }
+}
+
+// `blobs` centres 1000 apart (blob b: coordinate b = 1000), `per_blob` rows each with noise
+// +-0.5, shuffled into one set: separated so far that k-means++ seeds one centre per blob.
+DescriptorSet FarBlobs(int blobs, int per_blob, int dim, std::uint64_t seed) {
+  internal::Random random(seed);
+  DescriptorSet s;
+  s.kind = DescriptorKind::kLearned;
+  s.width = dim;
+  for (int i = 0; i < blobs * per_blob; ++i) {
+    const int b = static_cast<int>(random.Below(static_cast<std::uint64_t>(blobs)));
+    for (int d = 0; d < dim; ++d) s.floats.push_back(static_cast<float>((d == b ? 1000.0 : 0.0) + random.Uniform() - 0.5));
+    s.keypoints.push_back(Keypoint());
+  }
+  return s;
+}
+
+// Index of the blob row i of FarBlobs was drawn from: its largest coordinate.
+int BlobOf(const DescriptorSet& s, std::size_t i) {
+  const float* row = s.float_row(i);
+  return static_cast<int>(std::max_element(row, row + s.width) - row);
+}
+
+// Sum over rows of the squared L2 distance to the centre of the row's word (one level: the
+// words' centres are nodes 1..k).
+double Energy(const DescriptorVocabulary& v, const DescriptorSet& s) {
+  double e = 0.0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const WordId w = v.Quantize(s.float_row(i));
+    for (int d = 0; d < s.width; ++d) e += std::pow(double{s.float_row(i)[d]} - v.float_centre(static_cast<NodeId>(w + 1))[d], 2);
+  }
+  return e;
+}
+
+TEST(DescriptorVocabularyMiniBatch, AFlatVocabularyMakesEachFarBlobOneWord) {
+  const DescriptorSet rows = FarBlobs(24, 60, 32, 4);
+  DescriptorVocabularyOptions o;
+  o.branching = 24;
+  o.levels = 1;
+  o.mini_batch_size = 128;
+  o.mini_batch_iterations = 20;
+  const DescriptorVocabulary v = DescriptorVocabulary::Train({rows}, o);
+  ASSERT_EQ(v.num_words(), 24u);
+  std::vector<WordId> word_of_blob(24, std::numeric_limits<WordId>::max());
+  std::vector<int> blob_of_word(24, -1);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const int b = BlobOf(rows, i);
+    const WordId w = v.Quantize(rows.float_row(i));
+    if (word_of_blob[b] == std::numeric_limits<WordId>::max()) word_of_blob[b] = w;
+    if (blob_of_word[w] < 0) blob_of_word[w] = b;
+    EXPECT_EQ(w, word_of_blob[b]) << i;   // a blob is one word
+    EXPECT_EQ(blob_of_word[w], b) << i;   // and a word one blob
+  }
+}
+
+TEST(DescriptorVocabularyMiniBatch, ComesWithinTenPercentOfLloydsEnergyOnUnclusteredData) {
+  // Uniform rows: no true clusters, so the energy shows how well the centres settle.
+  internal::Random random(8);
+  DescriptorSet rows;
+  rows.kind = DescriptorKind::kLearned;
+  rows.width = 8;
+  for (int i = 0; i < 6000; ++i) {
+    for (int d = 0; d < 8; ++d) rows.floats.push_back(static_cast<float>(random.Uniform()));
+    rows.keypoints.push_back(Keypoint());
+  }
+  DescriptorVocabularyOptions lloyd;
+  lloyd.branching = 16;
+  lloyd.levels = 1;
+  lloyd.max_iterations = 30;
+  DescriptorVocabularyOptions mini = lloyd;
+  mini.mini_batch_size = 256;
+  mini.mini_batch_iterations = 60;
+  const double e_lloyd = Energy(DescriptorVocabulary::Train({rows}, lloyd), rows);
+  const double e_mini = Energy(DescriptorVocabulary::Train({rows}, mini), rows);
+  EXPECT_LT(e_mini, 1.10 * e_lloyd) << e_mini << " vs " << e_lloyd;
+  // And far better than the k-means++ seeds alone would be: one iteration of one batch.
+  DescriptorVocabularyOptions barely = mini;
+  barely.mini_batch_size = 48;
+  barely.mini_batch_iterations = 1;
+  EXPECT_GT(Energy(DescriptorVocabulary::Train({rows}, barely), rows), e_mini);
+}
+
+TEST(DescriptorVocabularyMiniBatch, BinaryRowsUseBitFrequenciesAndFindTheirBlobs) {
+  // 8 random 512-bit centres; each row is one of them with 5 % of its bits flipped.
+  const int blobs = 8, width = 512;
+  const DescriptorSet centres = RandomBinary(DescriptorKind::kBrisk, width, blobs, 31);
+  internal::Random random(32);
+  DescriptorSet rows;
+  rows.kind = DescriptorKind::kBrisk;
+  rows.width = width;
+  std::vector<int> blob;
+  for (int i = 0; i < 1200; ++i) {
+    const int b = static_cast<int>(random.Below(blobs));
+    blob.push_back(b);
+    std::vector<std::uint8_t> row(centres.binary_row(static_cast<std::size_t>(b)), centres.binary_row(static_cast<std::size_t>(b)) + width / 8);
+    for (int bit = 0; bit < width; ++bit)
+      if (random.Uniform() < 0.05) row[static_cast<std::size_t>(bit / 8)] ^= static_cast<std::uint8_t>(1u << (bit % 8));
+    rows.bytes.insert(rows.bytes.end(), row.begin(), row.end());
+    rows.keypoints.push_back(Keypoint());
+  }
+  DescriptorVocabularyOptions o;
+  o.branching = blobs;
+  o.levels = 1;
+  o.mini_batch_size = 64;
+  o.mini_batch_iterations = 10;
+  const DescriptorVocabulary v = DescriptorVocabulary::Train({rows}, o);
+  ASSERT_EQ(v.num_words(), static_cast<std::size_t>(blobs));
+  std::vector<WordId> word_of_blob(blobs, std::numeric_limits<WordId>::max());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const WordId w = v.Quantize(rows.binary_row(i));
+    if (word_of_blob[static_cast<std::size_t>(blob[i])] == std::numeric_limits<WordId>::max()) word_of_blob[static_cast<std::size_t>(blob[i])] = w;
+    EXPECT_EQ(w, word_of_blob[static_cast<std::size_t>(blob[i])]) << i;
+  }
+  // Each word's centre is its blob's true centre: the majority of 5 %-noisy copies.
+  for (int b = 0; b < blobs; ++b) {
+    const std::uint8_t* c = v.binary_centre(static_cast<NodeId>(word_of_blob[static_cast<std::size_t>(b)] + 1));
+    EXPECT_EQ(HammingDistance(c, centres.binary_row(static_cast<std::size_t>(b)), width / 8), 0) << b;
+  }
+}
+
+TEST(DescriptorVocabularyMiniBatch, IsDeterministicForASeedAndChecksItsOptions) {
+  const DescriptorSet rows = FarBlobs(6, 100, 8, 9);
+  DescriptorVocabularyOptions o;
+  o.branching = 4;
+  o.levels = 2;
+  o.mini_batch_size = 50;
+  o.mini_batch_iterations = 5;
+  o.seed = 12;
+  const DescriptorVocabulary a = DescriptorVocabulary::Train({rows}, o);
+  const DescriptorVocabulary b = DescriptorVocabulary::Train({rows}, o);
+  ASSERT_EQ(a.num_nodes(), b.num_nodes());
+  for (NodeId n = 1; n < a.num_nodes(); ++n)
+    for (int d = 0; d < 8; ++d) ASSERT_EQ(a.float_centre(n)[d], b.float_centre(n)[d]) << n;
+  o.mini_batch_size = -1;
+  EXPECT_THROW(o.Check(), InvalidArgumentError);
+  o.mini_batch_size = 10;
+  o.mini_batch_iterations = 0;
+  try {
+    o.Check();
+    FAIL() << "expected InvalidArgumentError";
+  } catch (const InvalidArgumentError& e) {
+    EXPECT_NE(std::string(e.what()).find("mini_batch_iterations must be >= 1"), std::string::npos) << e.what();
   }
 }
 

@@ -24,6 +24,16 @@ struct DescriptorVocabularyOptions {
   std::uint64_t seed = 0;
   // Lloyd iterations per node at most (>= 1); a node stops earlier when no assignment changes.
   int max_iterations = 10;
+  // Rows per mini-batch of Sculley's mini-batch k-means (WWW 2010), 0 = Lloyd's iterations over
+  // every row. With it a node seeds k-means++ on a sample of max(3 k, mini_batch_size) rows,
+  // then takes `mini_batch_iterations` batches drawn with replacement, moving each row's nearest
+  // centre towards it by 1 / (rows that centre has seen) (binary rows: per-bit frequencies,
+  // thresholded at 1/2 as the k-majority rule), then partitions every row once. A Lloyd pass
+  // costs rows x k distances, so this pays when rows x k is large: a flat vocabulary (levels 1)
+  // with thousands of words.
+  int mini_batch_size = 0;
+  // Mini-batches per node (>= 1) when mini_batch_size > 0.
+  int mini_batch_iterations = 100;
   WeightingType weighting = WeightingType::kTfIdf;
   ScoringType scoring = ScoringType::kL1;
 

@@ -53,6 +53,8 @@ void DescriptorVocabularyOptions::Check() const {
   if (branching < 2) errors += " branching must be >= 2;";
   if (levels < 1) errors += " levels must be >= 1;";
   if (max_iterations < 1) errors += " max_iterations must be >= 1;";
+  if (mini_batch_size < 0) errors += " mini_batch_size must be >= 0 (0 = Lloyd's iterations);";
+  if (mini_batch_size > 0 && mini_batch_iterations < 1) errors += " mini_batch_iterations must be >= 1;";
   if (!errors.empty()) throw InvalidArgumentError("DescriptorVocabularyOptions:" + errors);
 }
 
@@ -181,33 +183,50 @@ class DescriptorVocabularyTrainer {
     return binary() ? HammingDistance(binary_[r], bc.data(), row_bytes_) : SquaredL2(float_[r], fc.data(), v_.width_);
   }
 
-  // k-means on `rows`: k-means++ initialisation from `seed`, Lloyd iterations; the non-empty
-  // clusters in centre order. At most k clusters; fewer when rows are few or duplicated.
-  std::vector<std::vector<std::uint32_t>> Cluster(const std::vector<std::uint32_t>& rows, std::uint64_t seed) const {
-    const int k = o_.branching;
-    if (static_cast<int>(rows.size()) <= k) {  // each row its own cluster, as DBoW2
-      std::vector<std::vector<std::uint32_t>> out;
-      for (std::uint32_t r : rows) out.push_back({r});
-      return out;
+  // Centres of one node's k-means: binary rows (row_bytes_ each) or float rows (width each).
+  struct Centres {
+    std::vector<std::vector<std::uint8_t>> binary;
+    std::vector<std::vector<float>> floats;
+    std::size_t size() const { return binary.size() + floats.size(); }
+  };
+  static const std::vector<std::uint8_t>& NoBytes() {
+    static const std::vector<std::uint8_t> none;
+    return none;
+  }
+  static const std::vector<float>& NoFloats() {
+    static const std::vector<float> none;
+    return none;
+  }
+  double Distance(std::uint32_t r, const Centres& centres, std::size_t c) const {
+    return binary() ? Distance(r, centres.binary[c], NoFloats()) : Distance(r, NoBytes(), centres.floats[c]);
+  }
+  std::uint32_t Nearest(std::uint32_t r, const Centres& centres) const {
+    std::uint32_t best = 0;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (std::size_t c = 0; c < centres.size(); ++c) {
+      const double d = Distance(r, centres, c);
+      if (d < best_d) {
+        best_d = d;
+        best = static_cast<std::uint32_t>(c);
+      }
     }
-    internal::Random random(seed);
-    std::vector<std::vector<std::uint8_t>> bc;
-    std::vector<std::vector<float>> fc;
+    return best;
+  }
+
+  // k-means++ seeding (D^2 sampling; for Hamming too) of at most k centres among `rows`.
+  Centres SeedCentres(const std::vector<std::uint32_t>& rows, internal::Random& random) const {
+    Centres centres;
     auto add_centre = [&](std::uint32_t r) {
-      if (binary()) bc.emplace_back(binary_[r], binary_[r] + row_bytes_);
-      else fc.emplace_back(float_[r], float_[r] + v_.width_);
+      if (binary()) centres.binary.emplace_back(binary_[r], binary_[r] + row_bytes_);
+      else centres.floats.emplace_back(float_[r], float_[r] + v_.width_);
     };
-    static const std::vector<std::uint8_t> kNoBytes;
-    static const std::vector<float> kNoFloats;
-    auto centre_b = [&](std::size_t c) -> const std::vector<std::uint8_t>& { return binary() ? bc[c] : kNoBytes; };
-    auto centre_f = [&](std::size_t c) -> const std::vector<float>& { return binary() ? kNoFloats : fc[c]; };
     add_centre(rows[random.Below(rows.size())]);
     std::vector<double> nearest(rows.size(), std::numeric_limits<double>::infinity());
-    for (int c = 1; c < k; ++c) {
+    for (int c = 1; c < o_.branching; ++c) {
       double total = 0.0;
       for (std::size_t i = 0; i < rows.size(); ++i) {
-        double d = Distance(rows[i], centre_b(static_cast<std::size_t>(c - 1)), centre_f(static_cast<std::size_t>(c - 1)));
-        if (binary()) d *= d;  // D^2 sampling for Hamming too
+        double d = Distance(rows[i], centres, static_cast<std::size_t>(c - 1));
+        if (binary()) d *= d;
         nearest[i] = std::min(nearest[i], d);
         total += nearest[i];
       }
@@ -224,34 +243,101 @@ class DescriptorVocabularyTrainer {
       while (nearest[pick] == 0.0) --pick;  // the rounding fallback must not repeat a centre
       add_centre(rows[pick]);
     }
-    const std::size_t num_centres = binary() ? bc.size() : fc.size();
+    return centres;
+  }
+
+  // Lloyd iterations from `centres` until no assignment changes (at most max_iterations).
+  std::vector<std::uint32_t> Lloyd(const std::vector<std::uint32_t>& rows, Centres& centres) const {
     std::vector<std::uint32_t> assignment(rows.size(), std::numeric_limits<std::uint32_t>::max());
     for (int iteration = 0; iteration < o_.max_iterations; ++iteration) {
       bool changed = false;
       for (std::size_t i = 0; i < rows.size(); ++i) {
-        std::uint32_t best = 0;
-        double best_d = std::numeric_limits<double>::infinity();
-        for (std::size_t c = 0; c < num_centres; ++c) {
-          const double d = Distance(rows[i], centre_b(c), centre_f(c));
-          if (d < best_d) {
-            best_d = d;
-            best = static_cast<std::uint32_t>(c);
-          }
-        }
+        const std::uint32_t best = Nearest(rows[i], centres);
         if (assignment[i] != best) changed = true;
         assignment[i] = best;
       }
       if (!changed) break;
-      for (std::size_t c = 0; c < num_centres; ++c) {
+      for (std::size_t c = 0; c < centres.size(); ++c) {
         std::vector<std::uint32_t> members;
         for (std::size_t i = 0; i < rows.size(); ++i)
           if (assignment[i] == c) members.push_back(rows[i]);
         if (members.empty()) continue;  // keeps its centre; dropped below if it stays empty
-        if (binary()) bc[c] = BinaryCentre(members);
-        else fc[c] = FloatCentre(members);
+        if (binary()) centres.binary[c] = BinaryCentre(members);
+        else centres.floats[c] = FloatCentre(members);
       }
     }
-    std::vector<std::vector<std::uint32_t>> out(num_centres);
+    return assignment;
+  }
+
+  // Mini-batch k-means from `centres` (see DescriptorVocabularyOptions::mini_batch_size), then
+  // every row's nearest centre.
+  std::vector<std::uint32_t> MiniBatch(const std::vector<std::uint32_t>& rows, Centres& centres, internal::Random& random) const {
+    const std::size_t k = centres.size();
+    std::vector<double> seen(k, 1.0);  // the seed row counts as the first one seen
+    // Binary centres move as per-bit frequencies (the k-majority rule's counts, as a running mean).
+    std::vector<std::vector<double>> bits;
+    if (binary()) {
+      bits.assign(k, std::vector<double>(static_cast<std::size_t>(v_.width_), 0.0));
+      for (std::size_t c = 0; c < k; ++c)
+        for (int b = 0; b < v_.width_; ++b) bits[c][static_cast<std::size_t>(b)] = (centres.binary[c][static_cast<std::size_t>(b >> 3)] >> (b & 7)) & 1;
+    }
+    std::vector<std::uint32_t> batch(static_cast<std::size_t>(o_.mini_batch_size)), nearest(batch.size());
+    for (int iteration = 0; iteration < o_.mini_batch_iterations; ++iteration) {
+      for (std::size_t i = 0; i < batch.size(); ++i) batch[i] = rows[random.Below(rows.size())];
+      for (std::size_t i = 0; i < batch.size(); ++i) nearest[i] = Nearest(batch[i], centres);  // against the batch's start
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        const std::size_t c = nearest[i];
+        seen[c] += 1.0;
+        const double eta = 1.0 / seen[c];
+        if (binary()) {
+          std::vector<std::uint8_t>& centre = centres.binary[c];
+          const std::uint8_t* row = binary_[batch[i]];
+          for (int b = 0; b < v_.width_; ++b) {
+            double& f = bits[c][static_cast<std::size_t>(b)];
+            f += eta * (((row[b >> 3] >> (b & 7)) & 1) - f);
+            const auto mask = static_cast<std::uint8_t>(1u << (b & 7));
+            if (f >= 0.5) centre[static_cast<std::size_t>(b >> 3)] |= mask;
+            else centre[static_cast<std::size_t>(b >> 3)] &= static_cast<std::uint8_t>(~mask);
+          }
+        } else {
+          std::vector<float>& centre = centres.floats[c];
+          const float* row = float_[batch[i]];
+          for (int d = 0; d < v_.width_; ++d)
+            centre[static_cast<std::size_t>(d)] += static_cast<float>(eta * (row[d] - centre[static_cast<std::size_t>(d)]));
+        }
+      }
+    }
+    std::vector<std::uint32_t> assignment(rows.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) assignment[i] = Nearest(rows[i], centres);
+    return assignment;
+  }
+
+  // k-means on `rows`: k-means++ seeding from `seed`, then Lloyd's or mini-batch iterations; the
+  // non-empty clusters in centre order. At most k clusters; fewer when rows are few or duplicated.
+  std::vector<std::vector<std::uint32_t>> Cluster(const std::vector<std::uint32_t>& rows, std::uint64_t seed) const {
+    const int k = o_.branching;
+    if (static_cast<int>(rows.size()) <= k) {  // each row its own cluster, as DBoW2
+      std::vector<std::vector<std::uint32_t>> out;
+      for (std::uint32_t r : rows) out.push_back({r});
+      return out;
+    }
+    internal::Random random(seed);
+    const std::size_t sample_size = std::max<std::size_t>(3 * static_cast<std::size_t>(k), static_cast<std::size_t>(o_.mini_batch_size));
+    const bool mini_batch = o_.mini_batch_size > 0 && rows.size() > sample_size;
+    std::vector<std::uint32_t> assignment;
+    Centres centres;
+    if (mini_batch) {
+      // The seeding sample: a partial Fisher-Yates shuffle of the rows.
+      std::vector<std::uint32_t> sample = rows;
+      for (std::size_t i = 0; i < sample_size; ++i) std::swap(sample[i], sample[i + random.Below(sample.size() - i)]);
+      sample.resize(sample_size);
+      centres = SeedCentres(sample, random);
+      assignment = MiniBatch(rows, centres, random);
+    } else {
+      centres = SeedCentres(rows, random);
+      assignment = Lloyd(rows, centres);
+    }
+    std::vector<std::vector<std::uint32_t>> out(centres.size());
     for (std::size_t i = 0; i < rows.size(); ++i) out[assignment[i]].push_back(rows[i]);
     out.erase(std::remove_if(out.begin(), out.end(), [](const std::vector<std::uint32_t>& c) { return c.empty(); }), out.end());
     return out;
