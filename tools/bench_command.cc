@@ -15,6 +15,7 @@
 #include "loopdetect/vocabulary/vocabulary_access.h"
 #include "tools/bench_baselines.h"
 #include "tools/bench_detector.h"
+#include "tools/bench_float_vocab.h"
 #include "tools/bench_index.h"
 #include "tools/bench_soak.h"
 #include "tools/commands.h"
@@ -173,6 +174,7 @@ void AddBenchCommand(CLI::App& app, Action* action) {
   detector->callback([action, detector_args] { *action = [detector_args] { return RunDetectorBench(*detector_args); }; });
 
   AddSoakBench(root, action);
+  AddFloatVocabBench(root, action);
 
   auto index_args = std::make_shared<IndexBenchArgs>();
   CLI::App* index = root->add_subcommand("index", "Place-index methods side by side: add / query time and memory per frame as the index grows");
