@@ -28,11 +28,12 @@ BowVector RandomBag(internal::Random& random, int vocabulary, int words) {
 }
 
 // Every frame by Score(kL2) of the L2-normalised bags, best first, ties by lower id; the first k.
-std::vector<QueryResult> BruteForce(const std::vector<BowVector>& bows, const BowVector& query, std::size_t k) {
+std::vector<QueryResult> BruteForce(const std::vector<BowVector>& bows, const BowVector& query, std::size_t k,
+                                    std::size_t frames = static_cast<std::size_t>(-1)) {
   BowVector q = query;
   Normalize(NormType::kL2, &q);
   std::vector<QueryResult> all;
-  for (std::size_t i = 0; i < bows.size(); ++i) {
+  for (std::size_t i = 0; i < std::min(frames, bows.size()); ++i) {
     BowVector b = bows[i];
     Normalize(NormType::kL2, &b);
     all.push_back({static_cast<FrameId>(i), Score(ScoringType::kL2, q, b)});
@@ -59,6 +60,8 @@ TEST(BowBallTree, ReturnsTheBruteForceRankingForEveryKAndLeafSize) {
         const std::vector<QueryResult> got = tree.Query(query, k);
         const std::vector<QueryResult> want = BruteForce(bows, query, static_cast<std::size_t>(k));
         ASSERT_EQ(got, want) << "leaf " << leaf << " query " << q << " k " << k;
+        // Against its past only: frames 0 .. 99.
+        ASSERT_EQ(tree.Query(query, k, 99), BruteForce(bows, query, static_cast<std::size_t>(k), 100)) << leaf << " " << q << " " << k;
       }
     }
   }
@@ -87,7 +90,7 @@ TEST(BowBallTree, PrunesOnClusteredBags) {
   for (int q = 0; q < 20; ++q) {
     const BowVector query = view(places[static_cast<std::size_t>(q)]);
     BallTreeQueryStats stats;
-    const std::vector<QueryResult> got = tree.Query(query, 5, &stats);
+    const std::vector<QueryResult> got = tree.Query(query, 5, -1, &stats);
     ASSERT_EQ(got, BruteForce(bows, query, 5)) << q;
     for (const QueryResult& r : got) EXPECT_EQ(r.frame % 20, static_cast<FrameId>(q));  // the query's own place
     distances += stats.distances;

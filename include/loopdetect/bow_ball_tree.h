@@ -36,10 +36,11 @@ class BowBallTree {
   // from the centre and the member farthest from that one.
   explicit BowBallTree(const std::vector<BowVector>& bows, const BowBallTreeOptions& options = {});
 
-  // The min(k, size()) frames nearest to `query`, best first, with score = Score(kL2) of the
-  // L2-normalised bags (1 = identical, 0 = no common word); ties: lower frame id first. Exactly
-  // the brute-force ranking. k >= 0.
-  std::vector<QueryResult> Query(const BowVector& query, int k, BallTreeQueryStats* stats = nullptr) const;
+  // The k frames with id <= max_frame (-1: every frame) nearest to `query`, best first (fewer when
+  // there are fewer), with score = Score(kL2) of the L2-normalised bags (1 = identical, 0 = no
+  // common word); ties: lower frame id first. Exactly the brute-force ranking. k >= 0. The
+  // frame limit lets one tree over a whole sequence answer each query against its past.
+  std::vector<QueryResult> Query(const BowVector& query, int k, std::int64_t max_frame = -1, BallTreeQueryStats* stats = nullptr) const;
 
   std::size_t size() const { return bows_.size(); }
   std::size_t num_nodes() const { return nodes_.size(); }

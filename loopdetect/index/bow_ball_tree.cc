@@ -132,12 +132,14 @@ BowBallTree::BowBallTree(const std::vector<BowVector>& bows, const BowBallTreeOp
   }
 }
 
-std::vector<QueryResult> BowBallTree::Query(const BowVector& query, int k, BallTreeQueryStats* stats) const {
+std::vector<QueryResult> BowBallTree::Query(const BowVector& query, int k, std::int64_t max_frame, BallTreeQueryStats* stats) const {
   if (k < 0) throw InvalidArgumentError("BowBallTree::Query: k must be >= 0 (got " + std::to_string(k) + ")");
   BallTreeQueryStats local;
   BallTreeQueryStats& st = stats ? *stats : local;
   st = {};
-  const std::size_t want = std::min(static_cast<std::size_t>(k), bows_.size());
+  const std::size_t eligible =
+      max_frame < 0 ? bows_.size() : std::min(bows_.size(), static_cast<std::size_t>(max_frame) + 1);
+  const std::size_t want = std::min(static_cast<std::size_t>(k), eligible);
   if (want == 0) return {};
   BowVector q = query;
   Normalize(NormType::kL2, &q);
@@ -146,6 +148,7 @@ std::vector<QueryResult> BowBallTree::Query(const BowVector& query, int k, BallT
   const auto better = [](const QueryResult& x, const QueryResult& y) { return x.score > y.score || (x.score == y.score && x.frame < y.frame); };
   std::priority_queue<QueryResult, std::vector<QueryResult>, decltype(better)> best(better);  // top: the worst kept
   const auto offer = [&](std::uint32_t frame) {
+    if (frame >= eligible) return;
     const QueryResult r{static_cast<FrameId>(frame), Score(ScoringType::kL2, q, bows_[frame])};
     if (best.size() < want) {
       best.push(r);
