@@ -15,6 +15,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -26,6 +27,9 @@
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/scoring.h"
 #include "loopdetect/vocabulary.h"
+#include "tools/benchmark_config.h"
+#include "tools/benchmark_outputs.h"
+#include "tools/benchmark_runner.h"
 #include "tools/common_run_options.h"
 #include "tools/run_command.h"
 #include "tools/run_outputs.h"
@@ -803,6 +807,130 @@ void BindRunAndSweep(py::module_& m) {
       });
 }
 
+// --- benchmark ---------------------------------------------------------------------------------
+
+// A benchmark.csv row as a dict: every field of BenchmarkRow, the scores unrounded (the tables
+// round them when written), `map` by the dataset's definition.
+py::dict BenchmarkRowDict(const cli::BenchmarkRow& r) {
+  const BenchmarkScores& s = r.scores;
+  return py::dict("method"_a = r.method, "features"_a = r.features, "dataset"_a = r.dataset, "status"_a = r.status, "error"_a = r.error,
+                  "images"_a = r.images, "queries"_a = s.queries, "queries_without_relevant"_a = s.queries_without_relevant,
+                  "recall_at"_a = s.recall_at, "top1"_a = s.top1_percent, "map"_a = r.map(),
+                  "map_definition"_a = ApDefinitionName(r.map_definition), "map_oxford"_a = s.map_oxford,
+                  "map_mean_precision"_a = s.map_mean_precision, "ns_score"_a = s.ns_score, "add_ms"_a = r.add_ms,
+                  "query_ms"_a = r.query_ms, "extract_ms_per_image"_a = r.extract_ms_per_image, "vocabulary"_a = r.vocabulary,
+                  "index"_a = r.index);
+}
+
+// The inverse of BenchmarkRowDict; a missing key keeps BenchmarkRow's default (an error row needs
+// only method, features, dataset, status and error).
+cli::BenchmarkRow BenchmarkRowOf(const py::dict& d) {
+  cli::BenchmarkRow r;
+  auto get = [&](const char* key, auto* value) {
+    if (d.contains(key)) *value = d[key].cast<std::remove_pointer_t<decltype(value)>>();
+  };
+  get("method", &r.method);
+  get("features", &r.features);
+  get("dataset", &r.dataset);
+  get("status", &r.status);
+  get("error", &r.error);
+  get("images", &r.images);
+  get("queries", &r.scores.queries);
+  get("queries_without_relevant", &r.scores.queries_without_relevant);
+  get("recall_at", &r.scores.recall_at);
+  get("top1", &r.scores.top1_percent);
+  get("map_oxford", &r.scores.map_oxford);
+  get("map_mean_precision", &r.scores.map_mean_precision);
+  get("ns_score", &r.scores.ns_score);
+  get("add_ms", &r.add_ms);
+  get("query_ms", &r.query_ms);
+  get("extract_ms_per_image", &r.extract_ms_per_image);
+  get("vocabulary", &r.vocabulary);
+  get("index", &r.index);
+  if (d.contains("map_definition")) {
+    const std::string name = d["map_definition"].cast<std::string>();
+    if (name == ApDefinitionName(ApDefinition::kOxfordTrapezoid)) {
+      r.map_definition = ApDefinition::kOxfordTrapezoid;
+    } else if (name == ApDefinitionName(ApDefinition::kMeanPrecisionAtHits)) {
+      r.map_definition = ApDefinition::kMeanPrecisionAtHits;
+    } else {
+      throw InvalidArgumentError("benchmark row: unknown map_definition '" + name + "'");
+    }
+  }
+  return r;
+}
+
+py::list BenchmarkRowList(const std::vector<cli::BenchmarkRow>& rows) {
+  py::list list;
+  for (const cli::BenchmarkRow& r : rows) list.append(BenchmarkRowDict(r));
+  return list;
+}
+
+void BindBenchmark(py::module_& m) {
+  m.def(
+      "benchmark",
+      [](const std::string& config, const std::string& out) {
+        std::vector<cli::BenchmarkRow> rows;
+        {
+          py::gil_scoped_release release;
+          rows = cli::RunBenchmarkJob(config, out, nullptr);
+        }
+        return BenchmarkRowList(rows);
+      },
+      "config"_a, "out"_a,
+      "`loopdetect benchmark --config config --out out`: writes the same files and returns one dict per cell (benchmark.csv's "
+      "row: method, features, dataset, status, error, images, queries, recall_at [k = 1 .. max_k], top1, map, map_definition, "
+      "map_oxford, map_mean_precision, ns_score, add_ms, query_ms, extract_ms_per_image, vocabulary, index)");
+
+  // The pieces of benchmark() a distributed benchmark (loopdetect_dask) runs on its own: the
+  // groups, one group's rows, and the writer of the gathered rows (benchmark()'s code, its bytes).
+  m.def(
+      "_benchmark_groups",
+      [](const std::string& config) {
+        const cli::BenchmarkConfig c = cli::LoadBenchmarkConfig(config);
+        cli::BenchmarkMethodConfigs(c, config);  // a bad method fails the grid here, as the CLI does
+        py::list groups;
+        for (const cli::BenchmarkGroup& g : cli::BenchmarkGroups(c)) {
+          py::list cells;
+          for (const cli::BenchmarkMethod& method : c.methods)
+            cells.append(py::dict("method"_a = method.name, "features"_a = c.features[g.features].name, "dataset"_a = c.datasets[g.dataset].name));
+          groups.append(py::dict("dataset"_a = g.dataset, "features"_a = g.features, "cells"_a = cells));
+        }
+        return groups;
+      },
+      "config"_a,
+      "The (dataset, features) groups of a benchmark configuration in the rows' order: [{dataset: index, features: index, "
+      "cells: [{method, features, dataset} names, one per method]}]");
+  m.def(
+      "_run_benchmark_group",
+      [](const std::string& config, std::size_t dataset, std::size_t features, int threads) {
+        cli::BenchmarkConfig c = cli::LoadBenchmarkConfig(config);
+        if (dataset >= c.datasets.size() || features >= c.features.size())
+          throw InvalidArgumentError(config + ": no group (dataset " + std::to_string(dataset) + ", features " + std::to_string(features) + ")");
+        if (threads >= 0) c.threads = threads;
+        const std::vector<RunConfig> method_configs = cli::BenchmarkMethodConfigs(c, config);
+        std::vector<cli::BenchmarkRow> rows;
+        {
+          py::gil_scoped_release release;
+          rows = cli::RunBenchmarkGroup(c, method_configs, {dataset, features}, nullptr);
+        }
+        return BenchmarkRowList(rows);
+      },
+      "config"_a, "dataset"_a, "features"_a, "threads"_a = -1,
+      "One group's rows (benchmark()'s dicts, one per method): its dataset read, its features extracted and its vocabulary "
+      "built once; threads >= 0 replaces the configuration's `threads`");
+  m.def(
+      "_write_benchmark_tables",
+      [](const py::list& rows, const std::string& out) {
+        std::vector<cli::BenchmarkRow> parsed;
+        for (const auto& row : rows) parsed.push_back(BenchmarkRowOf(row.cast<py::dict>()));
+        py::gil_scoped_release release;
+        cli::WriteBenchmarkOutputs(out, parsed);
+      },
+      "rows"_a, "out"_a,
+      "benchmark.csv, benchmark.md, recall_at_k.csv, recall_at_k.png, time_vs_accuracy.png of gathered rows (benchmark()'s dicts)");
+}
+
 }  // namespace
 }  // namespace loopdetect::python
 
@@ -835,4 +963,5 @@ PYBIND11_MODULE(loopdetect, m) {
   BindFeatures(m);
   BindDetector(m);
   BindRunAndSweep(m);
+  BindBenchmark(m);
 }
