@@ -1,10 +1,14 @@
-"""Distributed `loopdetect sweep` on Dask (distributed): the grid as one task per (sequence, setting).
+"""Distributed `loopdetect sweep` and `loopdetect benchmark` on Dask (distributed): a sweep's grid as
+one task per (sequence, setting), a benchmark's as one task per (dataset, features) group.
 
     import distributed, loopdetect_dask
     client = distributed.Client("tcp://scheduler:8786")        # or distributed.LocalCluster(...)
     loopdetect_dask.sweep(client, config="/shared/loopdetect/config/sample.yaml",
                           grid={"detector.alpha": [0.1, 0.3], "verification.min_inliers": [25, 50]},
                           out="out/sweep", cache="/shared/cache")
+    loopdetect_dask.benchmark(client, config="/shared/loopdetect/config/benchmark_demo.yaml", out="out/benchmark")
+
+Sweep.
 
 Why one task per setting (and not per chunk of settings): a setting's replay is the unit that
 costs (seconds on a real sequence) and that a lost worker loses; the threshold-independent work
@@ -33,6 +37,33 @@ the local sweep's bytes when all do, except summary.json's "seconds", "verificat
 verifies a pair once, so more than the local sweep's when settings spread over workers) and
 report.md's time line. trajectory.png (and a vocabulary trained on the sequence) are drawn by a
 last task on a worker, from the shown setting's replay, and copied into `out`.
+
+Benchmark. Why one task per (dataset, features) group and not per cell (dataset x features x
+method): a group's methods share its features, whose extraction (decoding and describing every
+image, and the query regions) is most of a cell's cost, and the vocabulary trained on them; the
+methods themselves (adding and querying the images) are cheap beside it. Features are large C++
+arrays that do not pickle (and a cell-per-task split would have to ship them between workers or
+extract them once per worker that runs a cell of the group), so the group is the unit that keeps
+the threshold-independent work computed once without moving it: the task reads its dataset,
+extracts, builds the vocabulary when a method needs it, and runs every method on them
+(loopdetect._run_benchmark_group: the CLI's own code). The benchmark has no feature cache, so
+nothing is shared between tasks but the dataset files (read again by each features entry of a
+dataset: a listing and a ground-truth file, cheap beside the extraction). The parallelism is
+datasets x features entries; a grid of one dataset and one features entry is one task.
+
+The config (and the datasets, models and vocabulary files it names, relative to its folder) must
+be at one path that every worker sees; `out` is written by the client. benchmark.csv,
+benchmark.md, recall_at_k.csv and the two figures are written by the CLI's writer
+(loopdetect._write_benchmark_tables) from the gathered rows in the CLI's order: recall_at_k.csv
+and recall_at_k.png are the local run's bytes, benchmark.csv and benchmark.md are too but for the
+timing columns (add_ms, query_ms, extract_ms_per_image; benchmark.md's add ms, query ms, extract
+ms/image), and time_vs_accuracy.png plots the query time, so it differs. A cell that fails for
+bad input (a dataset that cannot be read, a missing model file, a vocabulary that does not fit)
+is an error row as in the local run, and a method that cannot take the features an unsupported
+row; those are rows the task returns, not failures. A task that raises anyway (an unexpected
+error, after its `retries`, or a worker killed more often than the scheduler's allowed-failures)
+gives an error row per cell of its group with the exception's text; the other groups complete.
+A worker that dies mid-task loses that group's task only: the scheduler runs it again elsewhere.
 """
 import csv
 import io
@@ -45,7 +76,7 @@ import distributed
 
 import loopdetect
 
-__all__ = ["sweep"]
+__all__ = ["sweep", "benchmark"]
 
 _STORE_ATTRIBUTE = "_loopdetect_sweep_sequences"
 
@@ -292,3 +323,54 @@ def _gather(client, keys, rows, settings, grid, out, submitted, wait, start, ret
             result["name"] = name
         results.append(result)
     return results
+
+
+def _benchmark_task(config, dataset, features, threads, hook):
+    """The rows of one (dataset, features) group, as loopdetect.benchmark's dicts."""
+    if hook is not None:
+        hook((dataset, features))
+    try:
+        return {"rows": loopdetect._run_benchmark_group(config, dataset, features, -1 if threads is None else threads)}
+    except _INPUT_ERRORS as e:  # the configuration itself (changed since the client read it): not retried
+        return {"error": _error_text(e)}
+
+
+def benchmark(client, config, out, threads=None, retries=2, timeout=None, _task_hook=None):
+    """`loopdetect benchmark --config config --out out` on the Dask `client`'s workers: one task per
+    (dataset, features) group (see the module's doc), the rows gathered in the CLI's order and
+    written by its writer into `out`.
+
+    threads: the extraction and training threads of each task (None: the configuration's
+    `threads`, 0 = every core of the worker's machine; results do not depend on it). retries:
+    Dask retries of a task that raised an unexpected error. timeout: seconds to wait for the grid
+    (TimeoutError after; the tasks are cancelled). _task_hook: a callable run at the start of
+    every task with its (dataset index, features index) (tests use it to kill a worker).
+
+    Returns loopdetect.benchmark's list: one dict per cell (benchmark.csv's row, the scores
+    unrounded, `status` "ok", "unsupported" or "error" with its `error`).
+    """
+    config = _absolute(config)
+    groups = loopdetect._benchmark_groups(config)  # a bad file or method fails here, before any task
+    start = time.monotonic()
+    futures = [client.submit(_benchmark_task, config, g["dataset"], g["features"], threads, _task_hook, retries=retries, pure=False)
+               for g in groups]
+    deadline = None if timeout is None else start + timeout
+    try:
+        rows = []
+        for group, future in zip(groups, futures):
+            left = None if deadline is None else max(0.0, deadline - time.monotonic())
+            try:
+                answer = future.result(timeout=left)
+            except (distributed.TimeoutError, TimeoutError):
+                raise
+            except Exception as e:  # retries exhausted, a worker killed too often
+                answer = {"error": _error_text(e)}
+            if "error" in answer:
+                rows += [dict(cell, status="error", error=answer["error"]) for cell in group["cells"]]
+            else:
+                rows += answer["rows"]
+    except BaseException:
+        client.cancel(futures)
+        raise
+    loopdetect._write_benchmark_tables(rows, out)
+    return rows
