@@ -351,6 +351,7 @@ def benchmark(client, config, out, threads=None, retries=2, timeout=None, _task_
     """
     config = _absolute(config)
     groups = loopdetect._benchmark_groups(config)  # a bad file or method fails here, before any task
+    os.makedirs(out, exist_ok=True)  # and so does an output folder that cannot be made
     start = time.monotonic()
     futures = [client.submit(_benchmark_task, config, g["dataset"], g["features"], threads, _task_hook, retries=retries, pure=False)
                for g in groups]

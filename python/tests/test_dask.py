@@ -238,6 +238,8 @@ def test_bad_benchmark_cells_are_error_rows_and_the_rest_completes(client, bench
         bad = tmp_path / "bad.yaml"
         bad.write_text(BENCHMARK_YAML.replace("methods: [", "methods: [nosuchmethod, "))
         loopdetect_dask.benchmark(client, config=str(bad), out=str(tmp_path / "x"))
+    with pytest.raises(TimeoutError):  # the benchmark's tasks are cancelled
+        loopdetect_dask.benchmark(client, config=bench_config, out=str(tmp_path / "x"), timeout=0.01)
 
 
 def test_a_worker_killed_mid_benchmark_loses_only_its_task(client, bench_config, local_benchmark, tmp_path):
