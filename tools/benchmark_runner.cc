@@ -329,16 +329,17 @@ std::vector<BenchmarkRow> RunBenchmarkJob(const std::string& config_path, const 
   log.out = log_stream;
   log.cells = config.datasets.size() * config.features.size() * config.methods.size();
   std::vector<BenchmarkRow> rows;
-  for (const BenchmarkDataset& d : config.datasets) {
+  // RunBenchmarkGroup's work, but each dataset read once for all its features entries.
+  for (std::size_t di = 0; di < config.datasets.size(); ++di) {
+    const BenchmarkDataset& d = config.datasets[di];
     if (log_stream) *log_stream << "dataset " << d.name << " (" << d.type << ")\n";
     RetrievalDataset dataset;
     try {
       dataset = ReadBenchmarkDataset(d);
     } catch (const Error& e) {
       if (log_stream) *log_stream << "error: dataset " << d.name << ": " << e.what() << "\n";
-      for (std::size_t f = 0; f < config.features.size(); ++f) {
-        const BenchmarkGroup group{static_cast<std::size_t>(&d - config.datasets.data()), f};
-        for (BenchmarkRow& row : BenchmarkGroupRows(config, group, "error", e.what())) rows.push_back(std::move(row));
+      for (std::size_t fi = 0; fi < config.features.size(); ++fi) {
+        for (BenchmarkRow& row : BenchmarkGroupRows(config, {di, fi}, "error", e.what())) rows.push_back(std::move(row));
         log.cell += config.methods.size();
       }
       continue;
