@@ -10,7 +10,10 @@ LocalCluster (loopback, one thread per worker process): a worker keeps a sequenc
 between sweeps, so a second sweep on the same cluster would verify nothing. The cluster's start is
 not timed; the sweep's prepare tasks (loading the sequence from the cache) are, as the local
 sweep's own load is. The feature / vocabulary cache is filled once before any timed run. The load
-average (uptime) is printed before and after every run.
+average (uptime) is printed before and after every run, and beside the wall time the CPU seconds
+the run used (time.process_time of this process, plus every worker process's during the sweep):
+on a machine shared with other jobs the wall time says more about the others than about the
+sweep, the CPU time is the work (and a Dask run's extra CPU its overhead).
 """
 import argparse
 import os
@@ -48,9 +51,9 @@ def load():
 
 def local_run(threads, cache):
     with tempfile.TemporaryDirectory() as out:
-        start = time.monotonic()
+        start, cpu = time.monotonic(), time.process_time()
         result = loopdetect.sweep(config=args.config, params=grid, out=out, set=overrides, cache=cache, threads=threads)
-        return time.monotonic() - start, result
+        return time.monotonic() - start, time.process_time() - cpu, result
 
 
 def dask_run(workers, cache):
@@ -58,30 +61,36 @@ def dask_run(workers, cache):
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         client.wait_for_workers(workers)
         with tempfile.TemporaryDirectory() as out:
-            start = time.monotonic()
+            workers_cpu = client.run(time.process_time)
+            start, cpu = time.monotonic(), time.process_time()
             [result] = loopdetect_dask.sweep(client, config=args.config, grid=grid, out=out, set=overrides, cache=cache)
-            return time.monotonic() - start, result
+            seconds, cpu = time.monotonic() - start, time.process_time() - cpu
+            cpu += sum(t - workers_cpu[w] for w, t in client.run(time.process_time).items())
+            return seconds, cpu, result
 
 
 if __name__ == "__main__":
     names = [f"local threads={t}" for t in args.local_threads.split(",")] + [f"dask {w} worker(s)" for w in args.workers.split(",")]
     times = {n: [] for n in names}
+    cpus = {n: [] for n in names}
     pr = {}
     with tempfile.TemporaryDirectory() as cache:
-        _, first = local_run(1, cache)  # fills the cache (features, nothing trained: the config has its vocabulary)
+        _, _, first = local_run(1, cache)  # fills the cache (features, nothing trained: the config has its vocabulary)
         print(f"grid: {first['settings']} settings, {first['verifications']} verifications (local), load {load()}", flush=True)
         for run in range(args.runs):
             for name in names:
                 before = load()
                 kind, n = name.split()[0], int(name.split()[1].split("=")[-1])
-                seconds, result = local_run(n, cache) if kind == "local" else dask_run(n, cache)
+                seconds, cpu, result = local_run(n, cache) if kind == "local" else dask_run(n, cache)
                 times[name].append(seconds)
+                cpus[name].append(cpu)
                 pr[name] = [(p["tp"], p["fp"]) for p in result["points"]]
-                print(f"run {run + 1} {name:22s} {seconds:7.2f} s  verifications {result['verifications']:6d}  "
+                print(f"run {run + 1} {name:22s} {seconds:7.2f} s  cpu {cpu:7.2f} s  verifications {result['verifications']:6d}  "
                       f"load before {before}, after {load()}", flush=True)
     reference = statistics.median(times[f"dask {args.workers.split(',')[0]} worker(s)"])
-    print("\n| run | median s | min - max s | 1-worker median / median |\n|---|---|---|---|")
+    print("\n| run | wall s, median | min - max | 1-worker median / median | CPU s, median |\n|---|---|---|---|---|")
     for name in names:
         m = statistics.median(times[name])
-        print(f"| {name} | {m:.2f} | {min(times[name]):.2f} - {max(times[name]):.2f} | {reference / m:.2f}x |")
+        print(f"| {name} | {m:.2f} | {min(times[name]):.2f} - {max(times[name]):.2f} | {reference / m:.2f}x | "
+              f"{statistics.median(cpus[name]):.2f} |")
     assert all(pr[n] == pr[names[0]] for n in names), "the PR points differ between runs"
