@@ -222,6 +222,55 @@ TEST(BenchmarkCli, ABadConfigurationListsEveryProblemWithItsLine) {
   EXPECT_NE(missing.output.find(dir.file("none.yaml")), std::string::npos) << missing.output;
 }
 
+TEST(BenchmarkCli, TheBallTreeRanksAsTheInvertedIndexDoesUnderL2ScoringAndMiniBatchTrains) {
+  // With the vocabulary's scoring l2 the inverted index ranks the frames sharing a word by the
+  // same score the ball tree computes over every frame, and both put the others after them in
+  // id order: the two methods' rankings, so their scores, are the same. Under l1 they need not be.
+  TempDir dir;
+  WriteText(dir.file("bench.yaml"),
+            "datasets:\n"
+            "  - {name: l2, type: groups, images: " + test::DataPath("ukbench56") + ", groups: " + test::DataPath("ukbench56") +
+                "/groups.tsv, vocabulary: {k: 8, levels: 3, scoring: l2}}\n"
+            "  - {name: mb, type: groups, images: " + test::DataPath("ukbench56") + ", groups: " + test::DataPath("ukbench56") +
+                "/groups.tsv, vocabulary: {k: 64, levels: 1, mini_batch: 256, mini_batch_iterations: 20}}\n"
+            "methods: [vocabulary_tree, ball_tree]\n"
+            "features:\n"
+            "  - {type: orb, num_features: 300}\n"
+            "  - {type: sift, num_features: 200}\n");
+  const test::CliOutcome o = test::RunCli("benchmark --config " + dir.file("bench.yaml") + " --out " + dir.file("out"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const std::vector<Row> rows = ReadRows(dir.file("out/benchmark.csv"));
+  ASSERT_EQ(rows.size(), 8u);
+  std::map<std::string, Row> by;
+  for (const Row& r : rows) {
+    EXPECT_EQ(r.at("status"), "ok") << r.at("dataset") << " " << r.at("features") << " " << r.at("method") << ": " << r.at("error");
+    by[r.at("dataset") + "/" + r.at("features") + "/" + r.at("method")] = r;
+  }
+  for (const char* f : {"orb", "sift"}) {
+    const Row& tree = by.at(std::string("l2/") + f + "/vocabulary_tree");
+    const Row& ball = by.at(std::string("l2/") + f + "/ball_tree");
+    EXPECT_EQ(ball.at("index"), "ball tree over the bags (L2)");
+    for (const char* column : {"top1", "recall_at_1", "recall_at_5", "recall_at_10", "map", "ns_score"})
+      EXPECT_EQ(ball.at(column), tree.at(column)) << f << " " << column;
+    EXPECT_NE(tree.at("vocabulary").find("l2"), std::string::npos) << tree.at("vocabulary");
+  }
+  EXPECT_NE(by.at("mb/sift/vocabulary_tree").at("vocabulary").find("mini-batch 256 x 20"), std::string::npos)
+      << by.at("mb/sift/vocabulary_tree").at("vocabulary");
+  EXPECT_GT(std::stod(by.at("mb/sift/vocabulary_tree").at("top1")), 50.0);  // 14 objects: chance is 5 %
+
+  // ball_tree takes no index keys; a bad scoring or mini_batch is the file's error.
+  WriteText(dir.file("bad.yaml"),
+            "datasets: [{name: a, type: ukbench, images: " + test::DataPath("ukbench") +
+                ", vocabulary: {scoring: l3, mini_batch: -2}}]\n"
+            "methods: [{name: b, method: ball_tree, set: [index.hbst.max_leaf_size=10]}]\n"
+            "features: [orb]\n");
+  const test::CliOutcome bad = test::RunCli("benchmark --config " + dir.file("bad.yaml") + " --out " + dir.file("out2"));
+  EXPECT_EQ(bad.exit_code, 1) << bad.output;
+  EXPECT_NE(bad.output.find("vocabulary.scoring"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("vocabulary.mini_batch: must be >= 0"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("ball_tree takes no set:"), std::string::npos) << bad.output;
+}
+
 TEST(BenchmarkCli, TheShippedDemoConfigurationRunsOnTheRepositorysData) {
   TempDir dir;
   const test::CliOutcome o =

@@ -81,13 +81,23 @@ void ReadDataset(const YAML::Node& node, std::size_t i, const std::string& base,
     if (!v.IsMap()) {
       problems->Add(v, where + ".vocabulary: expected {file: F} or {k: 10, levels: 4, seed: 0, step: 1}");
     } else {
-      CheckKeys(v, {"file", "k", "levels", "seed", "step"}, where + ".vocabulary", problems);
+      CheckKeys(v, {"file", "k", "levels", "seed", "step", "mini_batch", "mini_batch_iterations", "scoring"}, where + ".vocabulary", problems);
       Get(v, "file", where + ".vocabulary", &d.vocabulary_file, problems);
       Get(v, "k", where + ".vocabulary", &d.vocabulary_k, problems);
       Get(v, "levels", where + ".vocabulary", &d.vocabulary_levels, problems);
       Get(v, "seed", where + ".vocabulary", &d.vocabulary_seed, problems);
       Get(v, "step", where + ".vocabulary", &d.vocabulary_step, problems);
+      Get(v, "mini_batch", where + ".vocabulary", &d.vocabulary_mini_batch, problems);
+      Get(v, "mini_batch_iterations", where + ".vocabulary", &d.vocabulary_mini_batch_iterations, problems);
+      Get(v, "scoring", where + ".vocabulary", &d.vocabulary_scoring, problems);
+      try {
+        ParseScoring(d.vocabulary_scoring);
+      } catch (const InvalidArgumentError& e) {
+        problems->Add(v, where + ".vocabulary.scoring: " + e.what());
+      }
       if (d.vocabulary_step < 1) problems->Add(v, where + ".vocabulary.step: must be >= 1");
+      if (d.vocabulary_mini_batch < 0) problems->Add(v, where + ".vocabulary.mini_batch: must be >= 0 (0 = Lloyd's iterations)");
+      if (d.vocabulary_mini_batch_iterations < 1) problems->Add(v, where + ".vocabulary.mini_batch_iterations: must be >= 1");
     }
   }
   if (d.name.empty()) problems->Add(node, where + ": no name");
@@ -126,11 +136,15 @@ void ReadMethod(const YAML::Node& node, std::size_t i, BenchmarkConfig* config, 
     problems->Add(node, where + ": expected a method name or {name, method, set}");
     return;
   }
-  try {
-    m.method = ToString(ParseIndexMethod(m.method));
-  } catch (const InvalidArgumentError& e) {
-    problems->Add(node, where + ": " + e.what());
-    return;
+  if (m.method == kBallTreeMethod) {
+    if (!m.sets.empty()) problems->Add(node, where + ": ball_tree takes no set: (it ranks the vocabulary's bags by a ball tree)");
+  } else {
+    try {
+      m.method = ToString(ParseIndexMethod(m.method));
+    } catch (const InvalidArgumentError& e) {
+      problems->Add(node, where + ": " + e.what() + " (or ball_tree)");
+      return;
+    }
   }
   if (m.name.empty()) m.name = m.method;
   config->methods.push_back(m);

@@ -46,12 +46,21 @@ struct BenchmarkDataset {
   int vocabulary_levels = 4;
   std::uint64_t vocabulary_seed = 0;
   int vocabulary_step = 1;  // train on every step-th image
+  // Mini-batch k-means for the vocabularies of the DescriptorSet features (brisk, akaze, sift,
+  // onnx): rows per batch, 0 = Lloyd's iterations; ORB's Descriptor256 tree trains with Lloyd.
+  int vocabulary_mini_batch = 0;
+  std::string vocabulary_scoring = "l1";  // scoring.h's names: l1, l2, chi-square, kl, bhattacharyya, dot-product
+  int vocabulary_mini_batch_iterations = 100;
   int line = 0;             // of the configuration, for messages
 };
 
+// The benchmark's one method that is not an index.method: the vocabulary tree's bags of words
+// ranked by a ball tree over the histograms (bow_ball_tree.h) instead of the inverted index.
+inline constexpr const char* kBallTreeMethod = "ball_tree";
+
 struct BenchmarkMethod {
   std::string name;    // column `method`
-  std::string method;  // index.method
+  std::string method;  // index.method, or ball_tree (the vocabulary tree's bags ranked by a BowBallTree)
   std::vector<std::string> sets;  // index.* "key=value"
 };
 

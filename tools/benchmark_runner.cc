@@ -39,11 +39,13 @@ std::shared_ptr<const Vocabulary> DatasetVocabulary(const BenchmarkDataset& d, c
   options.branching = d.vocabulary_k;
   options.levels = d.vocabulary_levels;
   options.seed = d.vocabulary_seed;
+  options.scoring = ParseScoring(d.vocabulary_scoring);
   options.num_threads = threads;
   std::vector<std::vector<Descriptor256>> training;
   for (std::size_t i = 0; i < features.images.size(); i += static_cast<std::size_t>(d.vocabulary_step)) training.push_back(features.images[i]);
   *description = TrainedDescription(d, "k=" + std::to_string(options.branching) + ", L=" + std::to_string(options.levels) + ", seed " +
-                                           std::to_string(options.seed));
+                                           std::to_string(options.seed) +
+                                           (options.scoring != ScoringType::kL1 ? ", " + ToString(options.scoring) : ""));
   return TrainRetrievalVocabulary(training, options);
 }
 
@@ -60,10 +62,16 @@ std::shared_ptr<const DescriptorVocabulary> DatasetDescriptorVocabulary(const Be
   options.branching = d.vocabulary_k;
   options.levels = d.vocabulary_levels;
   options.seed = d.vocabulary_seed;
+  options.scoring = ParseScoring(d.vocabulary_scoring);
+  options.mini_batch_size = d.vocabulary_mini_batch;
+  options.mini_batch_iterations = d.vocabulary_mini_batch_iterations;
   std::vector<DescriptorSet> training;
   for (std::size_t i = 0; i < features.images.size(); i += static_cast<std::size_t>(d.vocabulary_step)) training.push_back(features.images[i]);
   auto v = std::make_shared<const DescriptorVocabulary>(DescriptorVocabulary::Train(training, options));
-  *description = TrainedDescription(d, v->Description() + ", seed " + std::to_string(options.seed));
+  *description = TrainedDescription(d, v->Description() + ", seed " + std::to_string(options.seed) +
+                                           (options.mini_batch_size > 0 ? ", mini-batch " + std::to_string(options.mini_batch_size) + " x " +
+                                                                              std::to_string(options.mini_batch_iterations)
+                                                                        : ""));
   return v;
 }
 
@@ -141,7 +149,9 @@ std::vector<RunConfig> BenchmarkMethodConfigs(const BenchmarkConfig& config, con
   std::vector<std::string> problems;
   for (const BenchmarkMethod& m : config.methods) {
     try {
-      method_configs.push_back(RetrievalIndexConfig(m.method, m.sets, "method " + m.name + ":"));
+      // ball_tree ranks the vocabulary tree's bags: it needs the tree's vocabulary, not an index.
+      const std::string method = m.method == kBallTreeMethod ? ToString(IndexMethod::kVocabularyTree) : m.method;
+      method_configs.push_back(RetrievalIndexConfig(method, m.sets, "method " + m.name + ":"));
     } catch (const Error& e) {
       problems.push_back(e.what());
     }
@@ -242,7 +252,20 @@ std::vector<BenchmarkRow> RunBenchmarkFeatures(const BenchmarkConfig& config, co
     try {
       if (!features_error.empty()) throw InvalidArgumentError(features_error);
       const bool tree = index_config.index.method == IndexMethod::kVocabularyTree;
-      if (!descriptor_set) {
+      const bool ball_tree = m.method == kBallTreeMethod;
+      if (!descriptor_set && ball_tree) {
+        const Vocabulary& vocabulary =
+            orb_vocabulary.Get([&](std::string* description) { return DatasetVocabulary(d, orb, config.threads, description); });
+        ScoreQueries(RunBallTreeQueries(
+                         dataset, [&](std::size_t i) { return vocabulary.Transform(orb.images[i]); },
+                         [&](std::size_t q) {
+                           const RetrievalQuery& query = dataset.queries[q];
+                           return vocabulary.Transform(query.has_region ? orb.regions[q] : orb.images[static_cast<std::size_t>(query.image)]);
+                         }),
+                     dataset, config.max_k, &row);
+        row.vocabulary = orb_vocabulary.description;
+        row.index = "ball tree over the bags (L2)";
+      } else if (!descriptor_set) {
         std::shared_ptr<const Vocabulary> vocabulary;
         if (tree) {
           orb_vocabulary.Get([&](std::string* description) { return DatasetVocabulary(d, orb, config.threads, description); });
@@ -263,9 +286,20 @@ std::vector<BenchmarkRow> RunBenchmarkFeatures(const BenchmarkConfig& config, co
       } else {
         const DescriptorVocabulary& vocabulary = set_vocabulary.Get(
             [&](std::string* description) { return DatasetDescriptorVocabulary(d, sets, kind, width, description); });
-        ScoreQueries(RunDescriptorRetrievalQueries(vocabulary, dataset, sets), dataset, config.max_k, &row);
+        if (ball_tree) {
+          ScoreQueries(RunBallTreeQueries(
+                           dataset, [&](std::size_t i) { return vocabulary.Transform(sets.images[i]); },
+                           [&](std::size_t q) {
+                             const RetrievalQuery& query = dataset.queries[q];
+                             return vocabulary.Transform(query.has_region ? sets.regions[q] : sets.images[static_cast<std::size_t>(query.image)]);
+                           }),
+                       dataset, config.max_k, &row);
+          row.index = "ball tree over the bags (L2)";
+        } else {
+          ScoreQueries(RunDescriptorRetrievalQueries(vocabulary, dataset, sets), dataset, config.max_k, &row);
+          row.index = "descriptor vocabulary + inverted index (" + ToString(vocabulary.scoring()) + ")";
+        }
         row.vocabulary = set_vocabulary.description;
-        row.index = "descriptor vocabulary + inverted index (" + ToString(vocabulary.scoring()) + ")";
       }
     } catch (const Error& e) {
       if (err) *err << "error: " << d.name << " / " << f.name << " / " << m.name << ": " << e.what() << "\n";

@@ -7,6 +7,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "loopdetect/bow_ball_tree.h"
 #include "loopdetect/core/parallel.h"
 #include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
@@ -144,6 +145,33 @@ RetrievalQueries RunRetrievalQueries(PlaceIndex* index, const RetrievalDataset& 
         *ms = MillisecondsSince(start);
         return results;
       });
+}
+
+RetrievalQueries RunBallTreeQueries(const RetrievalDataset& dataset, const std::function<BowVector(std::size_t image)>& image_bow,
+                                    const std::function<BowVector(std::size_t query)>& query_bow) {
+  std::size_t images = 0;
+  for (const RetrievalQuery& q : dataset.queries) images = std::max(images, static_cast<std::size_t>(q.database_size));
+  std::vector<BowVector> bows(images);
+  std::vector<double> add_ms(images, 0.0);
+  for (std::size_t i = 0; i < images; ++i) {
+    const auto start = SteadyClock::now();
+    bows[i] = image_bow(i);
+    add_ms[i] = MillisecondsSince(start);
+  }
+  const auto build_start = SteadyClock::now();
+  const BowBallTree tree(bows);
+  if (!add_ms.empty()) add_ms.back() += MillisecondsSince(build_start);
+  RetrievalQueries out = RankRetrievalQueries(
+      dataset, [](std::size_t) {},
+      [&](std::size_t q, std::size_t size, double* ms) {
+        const BowVector bow = query_bow(q);
+        const auto start = SteadyClock::now();
+        std::vector<QueryResult> results = tree.Query(bow, static_cast<int>(size), static_cast<std::int64_t>(size) - 1);
+        *ms = MillisecondsSince(start);
+        return results;
+      });
+  out.add_ms = std::move(add_ms);
+  return out;
 }
 
 }  // namespace loopdetect::cli

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "loopdetect/bow_vector.h"
 #include "loopdetect/config.h"
 #include "loopdetect/descriptor.h"
 #include "loopdetect/features.h"
@@ -76,5 +77,13 @@ RetrievalQueries RunRetrievalQueries(PlaceIndex* index, const RetrievalDataset& 
 // query before it starts its own clock, or not at all).
 RetrievalQueries RankRetrievalQueries(const RetrievalDataset& dataset, const std::function<void(std::size_t image)>& add,
                                       const std::function<std::vector<QueryResult>(std::size_t query, std::size_t size, double* ms)>& query);
+
+// The queries ranked by a ball tree over the images' bags of words (bow_ball_tree.h: L2 over the
+// L2-normalised histograms, every frame of the query's database, exact) instead of an inverted
+// index. `image_bow(i)` / `query_bow(q)` give the bags (timed: each image's as its add_ms, and
+// the tree's build is added to the last one); the tree holds the images up to the largest
+// database.
+RetrievalQueries RunBallTreeQueries(const RetrievalDataset& dataset, const std::function<BowVector(std::size_t image)>& image_bow,
+                                    const std::function<BowVector(std::size_t query)>& query_bow);
 
 }  // namespace loopdetect::cli
