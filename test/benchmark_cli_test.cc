@@ -271,6 +271,38 @@ TEST(BenchmarkCli, TheBallTreeRanksAsTheInvertedIndexDoesUnderL2ScoringAndMiniBa
   EXPECT_NE(bad.output.find("ball_tree takes no set:"), std::string::npos) << bad.output;
 }
 
+TEST(BenchmarkCli, AVocabularyOfAnotherKindTrainedByVocabTrainIsUsedByItsKindAndRefusedByOthers) {
+  TempDir dir;
+  const std::string images = test::DataPath("ukbench56");
+  const test::CliOutcome train =
+      test::RunCli("vocab train --type sift --images " + images + " --k 4 -L 2 --features 100 --out " + dir.file("sift.ldkv"));
+  ASSERT_EQ(train.exit_code, 0) << train.output;
+  EXPECT_EQ(test::ReadText(dir.file("sift.ldkv")).substr(0, 4), "LDKV");
+  const test::CliOutcome info = test::RunCli("vocab info " + dir.file("sift.ldkv"));
+  ASSERT_EQ(info.exit_code, 0) << info.output;
+  EXPECT_NE(info.output.find("descriptor: sift (128 float)"), std::string::npos) << info.output;
+  EXPECT_NE(info.output.find("words: 16"), std::string::npos) << info.output;  // 4 x 4 leaves: 5600 rows are enough
+  // An ORB file name for it, and an unknown type: refused.
+  EXPECT_EQ(test::RunCli("vocab train --type sift --images " + images + " --out " + dir.file("x.ldv")).exit_code, 2);
+  EXPECT_EQ(test::RunCli("vocab train --type surf --images " + images + " --out " + dir.file("x.ldkv")).exit_code, 2);
+
+  WriteText(dir.file("bench.yaml"),
+            "datasets:\n"
+            "  - {name: u, type: groups, images: " + images + ", groups: " + images + "/groups.tsv, vocabulary: {file: " +
+                dir.file("sift.ldkv") + "}}\n"
+            "methods: [vocabulary_tree]\n"
+            "features: [{type: sift, num_features: 100}, {type: brisk, num_features: 100}]\n");
+  const test::CliOutcome o = test::RunCli("benchmark --config " + dir.file("bench.yaml") + " --out " + dir.file("out"));
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const std::vector<Row> rows = ReadRows(dir.file("out/benchmark.csv"));
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].at("status"), "ok") << rows[0].at("error");
+  EXPECT_NE(rows[0].at("vocabulary").find("sift.ldkv"), std::string::npos) << rows[0].at("vocabulary");
+  EXPECT_EQ(rows[1].at("status"), "error");
+  EXPECT_NE(rows[1].at("error").find("the vocabulary is for sift (128 float) descriptors, got brisk (512-bit binary)"), std::string::npos)
+      << rows[1].at("error");
+}
+
 TEST(BenchmarkCli, TheShippedDemoConfigurationRunsOnTheRepositorysData) {
   TempDir dir;
   const test::CliOutcome o =

@@ -6,6 +6,8 @@
 #include <thread>
 
 #include "loopdetect/core/parallel.h"
+#include "loopdetect/descriptor_set.h"
+#include "loopdetect/descriptor_vocabulary.h"
 #include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/hashbow_index.h"
@@ -30,6 +32,10 @@ struct TrainArgs {
   std::string scoring = "l1";
   int threads = 0;
   bool clahe = false;
+  std::string type = "orb";  // features.type: orb, or brisk / akaze / sift / onnx (an LDKV vocabulary)
+  std::string model;         // onnx
+  int mini_batch = 0;        // other types: rows per mini-batch, 0 = Lloyd
+  int mini_batch_iterations = 100;
   std::string out;
   int hash_bits = 16;   // vocab hashbow-bits
   int hash_tables = 1;
@@ -63,7 +69,73 @@ std::vector<std::vector<Descriptor256>> ExtractAll(const std::vector<std::string
   return descriptors;
 }
 
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// A DescriptorVocabulary (file LDKV) of brisk / akaze / sift / onnx features.
+int RunTrainDescriptorVocabulary(const TrainArgs& args) {
+  for (const char* orb_only : {".ldv", ".txt", ".yml", ".yml.gz"})
+    if (EndsWith(args.out, orb_only))
+      throw InvalidArgumentError("--out " + args.out + ": " + orb_only + " holds ORB vocabularies; a " + args.type +
+                                 " vocabulary is written as LDKV (name it .ldkv)");
+  DescriptorVocabularyOptions options;
+  options.branching = args.branching;
+  options.levels = args.levels;
+  options.seed = args.seed;
+  options.weighting = ParseWeighting(args.weighting);
+  options.scoring = ParseScoring(args.scoring);
+  options.mini_batch_size = args.mini_batch;
+  options.mini_batch_iterations = args.mini_batch_iterations;
+  options.Check();
+  DescriptorExtractorOptions feature_options;
+  feature_options.type = ParseFeatureType(args.type);
+  feature_options.num_features = args.num_features;
+  feature_options.model = args.model;
+  feature_options.clahe = args.clahe;
+  feature_options.Check();
+  const std::vector<std::string> images = TrainingImages(args);
+  std::cerr << "training on " << images.size() << " images (" << args.type << "), k=" << options.branching << " L=" << options.levels << "\n";
+  std::vector<DescriptorSet> sets(images.size());
+  {
+    ProgressBar bar("features", images.size());
+    std::atomic<std::size_t> done{0};
+    // A network is loaded once: one extractor for all images (OpenCV's DNN threads itself).
+    const bool onnx = feature_options.type == FeatureType::kOnnx;
+    internal::ParallelForChunks(images.size(), onnx ? 1 : internal::ResolveThreads(args.threads), onnx ? std::max<std::size_t>(images.size(), 1) : 4,
+                                [&](std::size_t begin, std::size_t end) {
+                                  const DescriptorExtractor extractor(feature_options);
+                                  for (std::size_t i = begin; i < end; ++i) {
+                                    sets[i] = extractor.ExtractFromFile(images[i]);
+                                    bar.Update(++done);
+                                  }
+                                });
+    bar.Finish();
+  }
+  std::size_t total = 0;
+  for (const DescriptorSet& d : sets) total += d.size();
+  if (total == 0)
+    throw Error("cannot train a vocabulary on " + CLI::detail::join(args.image_folders, ", ") + ": its images have no " + args.type +
+                " features (blank images?)");
+  const auto start = internal::SteadyClock::now();
+  const DescriptorVocabulary vocabulary = DescriptorVocabulary::Train(sets, options);
+  const double seconds = internal::SecondsSince(start);
+  vocabulary.Save(args.out);
+  std::cout << "vocabulary: " << args.out << "\n"
+            << "format: ldkv\n"
+            << "descriptor: " << vocabulary.Description() << "\n"
+            << "images: " << images.size() << "\n"
+            << "descriptors: " << total << "\n"
+            << "words: " << vocabulary.num_words() << "\n"
+            << "nodes: " << vocabulary.num_nodes() << "\n"
+            << "training_seconds: " << seconds << "\n";
+  return kExitOk;
+}
+
 int RunTrain(const TrainArgs& args) {
+  if (args.type != "orb") return RunTrainDescriptorVocabulary(args);
+  if (!args.model.empty() || args.mini_batch != 0)
+    throw InvalidArgumentError("--model and --mini-batch are for --type brisk / akaze / sift / onnx (ORB's tree trains with Lloyd)");
   VocabularyTrainOptions options;
   options.branching = args.branching;
   options.levels = args.levels;
@@ -157,6 +229,20 @@ int RunInfo(const std::string& path, bool full) {
                  "validates the tree and prints max_depth and the content checksum\n";
     return kExitOk;
   }
+  if (std::memcmp(magic, "LDKV", 4) == 0) {  // a DescriptorVocabulary: loading it verifies its checksum
+    const DescriptorVocabulary v = DescriptorVocabulary::Load(path);
+    std::cout << "file: " << path << "\n"
+              << "format: ldkv\n"
+              << "k: " << v.branching() << "\n"
+              << "L: " << v.levels() << "\n"
+              << "words: " << v.num_words() << "\n"
+              << "nodes: " << v.num_nodes() << "\n"
+              << "weighting: " << ToString(v.weighting()) << "\n"
+              << "scoring: " << ToString(v.scoring()) << "\n"
+              << "descriptor: " << DescribeKind(v.kind(), v.width()) << "\n"
+              << "integrity: file checksum verified\n";
+    return kExitOk;
+  }
   const Vocabulary v = Vocabulary::Load(path);
   int max_depth = 0;
   for (NodeId n = 0; n < v.num_nodes(); ++n) max_depth = std::max(max_depth, v.depth(n));
@@ -193,7 +279,16 @@ void AddVocabCommands(CLI::App& app, Action* action) {
   train->add_option("--images", train_args->image_folders, "Folder of training images (repeatable)")->required()->check(CLI::ExistingDirectory);
   train->add_option("--k", train_args->branching, "Branching factor")->capture_default_str();
   train->add_option("--levels,-L", train_args->levels, "Depth of the tree")->capture_default_str();
-  train->add_option("--features", train_args->num_features, "ORB features per image")->capture_default_str();
+  train->add_option("--features", train_args->num_features, "Features per image")->capture_default_str();
+  train->add_option("--type", train_args->type,
+                    "Features: orb (a Descriptor256 tree: .ldv / .txt / .yml), or brisk, akaze, sift, onnx (an LDKV file, "
+                    "for the benchmark's vocabulary.file)")
+      ->capture_default_str();
+  train->add_option("--model", train_args->model, "ONNX model (--type onnx)")->check(CLI::ExistingFile);
+  train->add_option("--mini-batch", train_args->mini_batch, "Other types: rows per mini-batch k-means batch (0 = Lloyd)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  train->add_option("--mini-batch-iterations", train_args->mini_batch_iterations, "Mini-batches per node")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   train->add_option("--step", train_args->step, "Use every N-th image of each folder")->capture_default_str();
   train->add_option("--seed", train_args->seed, "Seed of k-means++")->capture_default_str();
   train->add_option("--weighting", train_args->weighting, "tf-idf, tf, idf or binary")->capture_default_str();
