@@ -167,6 +167,9 @@ void AddBenchCommand(CLI::App& app, Action* action) {
   detector->add_option("--max-frames", detector_args->max_frames, "Use only the first N frames");
   detector->add_option("--queries", detector_args->queries, "Queries per database size")->capture_default_str();
   detector->add_option("--database-sizes", detector_args->database_sizes, "Database sizes for the query benchmark")->capture_default_str();
+  detector->add_option("--brute-max", detector_args->brute_max, "Brute-force baseline up to this database size")->capture_default_str();
+  detector->add_flag("--query-only", detector_args->query_only, "Only the query vs database size benchmark");
+  detector->add_option("--cache", detector_args->cache, "Features (and a vocabulary trained on them) from this cache folder (run --cache)");
   detector->callback([action, detector_args] { *action = [detector_args] { return RunDetectorBench(*detector_args); }; });
 
   AddSoakBench(root, action);

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include "loopdetect/config.h"
 #include "loopdetect/core/timing.h"
@@ -12,7 +13,9 @@
 #include "loopdetect/loop_detector.h"
 #include "tools/bench_detector.h"
 #include "tools/feature_pipeline.h"
+#include "tools/feature_cache.h"
 #include "tools/progress_bar.h"
+#include "tools/reference_query.h"
 #include "tools/run_outputs.h"
 #include "tools/run_setup.h"
 
@@ -52,6 +55,82 @@ double ExtractionWallMs(const RunConfig& config, const Dataset& dataset) {
   return MillisecondsSince(start);
 }
 
+
+// Query time as the database grows (bags of the sequence's frames, added in turn, again from the
+// first when the sequence is shorter than the database), beside two baselines in the same run:
+// the query before the flat-array rewrite (tools/reference_query.h, whose results must be
+// identical) and a brute-force scan of every stored bag of words (at the sizes up to
+// --brute-max). Each query is timed once per implementation, alternating, so that a machine whose
+// speed drifts slows both. False when a result differs from the reference's.
+bool QueryBench(const DetectorBenchArgs& args, const RunConfig& config, const std::shared_ptr<const Vocabulary>& shared_vocabulary,
+                const std::vector<Features>& features) {
+  const Vocabulary& vocabulary = *shared_vocabulary;
+  std::vector<BowVector> bows(features.size());
+  std::vector<FeatureVector> fvs(features.size());
+  for (std::size_t i = 0; i < features.size(); ++i)
+    vocabulary.Transform(features[i].descriptors, config.detector.direct_index_levels_up, &bows[i], &fvs[i]);
+  if (bows.empty()) return true;
+  Database database(shared_vocabulary, config.detector.direct_index_levels_up);
+  ReferenceQueryIndex reference(vocabulary.num_words(), vocabulary.scoring());
+  std::printf("\nquery time vs database size (median of %d queries, ms; max_db_results %d)\n", args.queries,
+              config.detector.max_db_results);
+  std::printf("  %8s %12s %10s %14s %8s %10s %9s %10s\n", "frames", "postings", "query", "before (ref)", "ratio", "brute", "ratio",
+              "results");
+  bool all_same = true;
+  std::size_t next = 0;
+  for (int target : args.database_sizes) {
+    while (database.size() < static_cast<std::size_t>(target)) {
+      database.Add(bows[next % bows.size()], fvs[next % fvs.size()]);
+      reference.Add(bows[next % bows.size()]);
+      ++next;
+    }
+    std::vector<double> indexed, before, brute;
+    bool same = true;
+    for (int q = 0; q < args.queries; ++q) {
+      const BowVector& query = bows[(static_cast<std::size_t>(q) * 7919) % bows.size()];
+      // The detector's query: every frame up to a little before the newest (its dislocal window).
+      const std::int64_t last = static_cast<std::int64_t>(database.size()) - 1 - (q % 2 == 0 ? 0 : 20);
+      auto start = SteadyClock::now();
+      const auto results = database.Query(query, config.detector.max_db_results, last);
+      const double ms = MillisecondsSince(start);
+      start = SteadyClock::now();
+      const auto expected = reference.Query(query, config.detector.max_db_results, last);
+      const double ref_ms = MillisecondsSince(start);
+      // Alternate which runs first: the second one finds the caches warmed by the first.
+      if (q % 4 < 2) {
+        indexed.push_back(ms);
+        before.push_back(ref_ms);
+      } else {
+        start = SteadyClock::now();
+        const auto again = reference.Query(query, config.detector.max_db_results, last);
+        before.push_back(MillisecondsSince(start));
+        start = SteadyClock::now();
+        const auto again_new = database.Query(query, config.detector.max_db_results, last);
+        indexed.push_back(MillisecondsSince(start));
+        same = same && again == expected && again_new == results;
+      }
+      same = same && results == expected;
+      if (target <= args.brute_max && q < std::max(3, args.queries / 10)) {  // the scan is slow: fewer repeats
+        start = SteadyClock::now();
+        double best = 0.0;
+        for (std::size_t f = 0; f < database.size(); ++f) best = std::max(best, vocabulary.Score(query, bows[f % bows.size()]));
+        brute.push_back(MillisecondsSince(start));
+        if (results.empty() || best <= 0.0) std::cerr << "warning: empty query result\n";
+      }
+    }
+    all_same = all_same && same;
+    const double ms = UpperMedian(indexed), ref_ms = UpperMedian(before);
+    if (brute.empty())
+      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10s %9s %10s\n", database.size(), database.num_postings(), ms, ref_ms,
+                  ref_ms / std::max(1e-9, ms), "-", "-", same ? "identical" : "DIFFER");
+    else
+      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10.3f %8.0fx %10s\n", database.size(), database.num_postings(), ms, ref_ms,
+                  ref_ms / std::max(1e-9, ms), UpperMedian(brute), UpperMedian(brute) / std::max(1e-9, ms), same ? "identical" : "DIFFER");
+    std::fflush(stdout);
+  }
+  return all_same;
+}
+
 }  // namespace
 
 int RunDetectorBench(const DetectorBenchArgs& args) {
@@ -60,17 +139,48 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   if (args.max_frames > 0) overrides.push_back("dataset.max_frames=" + std::to_string(args.max_frames));
   const RunConfig config = LoadRunConfig(args.common.config, overrides);
   const Dataset dataset = Dataset::Open(config.dataset);
-  std::shared_ptr<Vocabulary> vocabulary;
-  if (config.index.method == IndexMethod::kVocabularyTree) {
-    if (args.common.vocabulary.empty()) throw InvalidArgumentError("bench detector: index.method vocabulary_tree needs --vocab FILE");
-    vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(args.common.vocabulary));
-    CheckDirectIndexLevel(config, *vocabulary, args.common.vocabulary);
+  // --query-only with --cache: the features (and a vocabulary trained on them) from the cache that
+  // `run --cache` fills, so that the query benchmark starts in seconds.
+  std::string feature_key;
+  std::optional<std::vector<Features>> cached;
+  if (!args.cache.empty()) {
+    feature_key = FeatureCacheKey(dataset, config.features);
+    cached = LoadCachedFeatures(args.cache, feature_key, dataset.size());
+    std::cerr << "features: " << (cached ? "from the cache" : "not cached") << " (key " << feature_key << ")\n";
   }
+  std::shared_ptr<const Vocabulary> vocabulary;
+  if (config.index.method == IndexMethod::kVocabularyTree) {
+    if (!args.common.vocabulary.empty()) {
+      auto loaded = std::make_shared<Vocabulary>(Vocabulary::Load(args.common.vocabulary));
+      CheckDirectIndexLevel(config, *loaded, args.common.vocabulary);
+      vocabulary = std::move(loaded);
+    } else if (args.query_only) {
+      vocabulary = RunVocabulary(config, dataset, args.cache, feature_key, cached ? &*cached : nullptr);
+    } else {
+      throw InvalidArgumentError("bench detector: index.method vocabulary_tree needs --vocab FILE");
+    }
+  }
+  if (args.query_only && !vocabulary) throw InvalidArgumentError("bench detector: --query-only needs index.method vocabulary_tree");
   if (!vocabulary && !args.common.vocabulary.empty())
     std::cerr << "warning: --vocab " << args.common.vocabulary << " is not used by index.method " << ToString(config.index.method) << "\n";
   std::cerr << "bench detector: " << dataset.size() << " frames, index " << ToString(config.index.method);
   if (vocabulary) std::cerr << ", vocabulary " << vocabulary->num_words() << " words";
   std::cerr << "\n";
+  if (args.query_only) {
+    std::vector<Features> features;
+    if (cached) {
+      features = std::move(*cached);
+    } else {
+      const FeatureExtractor extractor(config.features);
+      ProgressBar bar("orb", dataset.size());
+      for (std::size_t i = 0; i < dataset.size(); ++i) {
+        features.push_back(extractor.Extract(dataset.LoadImage(i)));
+        bar.Update(i + 1);
+      }
+      bar.Finish();
+    }
+    return QueryBench(args, config, vocabulary, features) ? 0 : 1;
+  }
 
   // 1. ORB extraction alone, one thread, and the features for the query benchmark.
   std::vector<double> orb_ms;
@@ -139,40 +249,10 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
               pipelined_ms / orb_wall_ms, identical ? "identical" : "DIFFER");
   std::printf("  estimates from the sequential times: lockstep %.2fx, unbounded queue %.2fx ORB alone\n",
               lockstep_ms / orb_wall_ms, std::max(extraction_sum_ms, detector_sum_ms) / orb_wall_ms);
-  // 3. Query time as the database grows (bags of the sequence's frames, added in turn); the other
-  // methods: `bench index`.
+  // 3. Query time as the database grows; the other methods: `bench index`.
   if (!vocabulary) return identical ? 0 : 1;
-  std::vector<BowVector> bows(features.size());
-  std::vector<FeatureVector> fvs(features.size());
-  for (std::size_t i = 0; i < features.size(); ++i)
-    vocabulary->Transform(features[i].descriptors, config.detector.direct_index_levels_up, &bows[i], &fvs[i]);
-  Database database(vocabulary, config.detector.direct_index_levels_up);
-  std::printf("\nquery time vs database size (median of %d queries, ms)\n", args.queries);
-  std::printf("  %8s %12s %14s %10s %12s\n", "frames", "postings", "inverted idx", "brute", "ratio");
-  std::size_t next = 0;
-  for (int target : args.database_sizes) {
-    while (database.size() < static_cast<std::size_t>(target)) {
-      database.Add(bows[next % bows.size()], fvs[next % fvs.size()]);
-      ++next;
-    }
-    std::vector<double> indexed, brute;
-    for (int q = 0; q < args.queries; ++q) {
-      const BowVector& query = bows[(static_cast<std::size_t>(q) * 7919) % bows.size()];
-      auto start = SteadyClock::now();
-      const auto results = database.Query(query, config.detector.max_db_results, static_cast<std::int64_t>(database.size()) - 1);
-      indexed.push_back(MillisecondsSince(start));
-      if (q < std::max(3, args.queries / 10)) {  // the scan is slow: fewer repeats
-        start = SteadyClock::now();
-        double best = 0.0;
-        for (std::size_t f = 0; f < database.size(); ++f) best = std::max(best, vocabulary->Score(query, bows[f % bows.size()]));
-        brute.push_back(MillisecondsSince(start));
-        if (results.empty() || best <= 0.0) std::cerr << "warning: empty query result\n";
-      }
-    }
-    std::printf("  %8zu %12zu %14.3f %10.3f %12.1fx\n", database.size(), database.num_postings(), UpperMedian(indexed),
-                UpperMedian(brute), UpperMedian(brute) / std::max(1e-9, UpperMedian(indexed)));
-  }
-  return identical ? 0 : 1;
+  const bool same = QueryBench(args, config, vocabulary, features);
+  return identical && same ? 0 : 1;
 }
 
 }  // namespace loopdetect::cli

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "tools/common_run_options.h"
@@ -10,7 +11,10 @@ struct DetectorBenchArgs {
   CommonRunArguments common;  // --vocab: the vocabulary file to load (vocabulary.file is not read)
   int max_frames = 0;
   int queries = 200;
-  std::vector<int> database_sizes = {1000, 5000, 10000, 20000};
+  std::vector<int> database_sizes = {1000, 5000, 10000, 20000, 50000, 100000};
+  int brute_max = 20000;   // brute-force baseline only at database sizes up to this
+  bool query_only = false;  // only the query benchmark (no replays)
+  std::string cache;        // --cache: features (and a trained vocabulary) from `run --cache`'s folder
 };
 
 // Exit code 0, or 1 when the pipelined and sequential replays decided differently.
