@@ -60,8 +60,8 @@ double ExtractionWallMs(const RunConfig& config, const Dataset& dataset) {
 // first when the sequence is shorter than the database), beside two baselines in the same run:
 // the query before the flat-array rewrite (tools/reference_query.h, whose results must be
 // identical) and a brute-force scan of every stored bag of words (at the sizes up to
-// --brute-max). Each query is timed once per implementation, alternating, so that a machine whose
-// speed drifts slows both. False when a result differs from the reference's.
+// --brute-max). The passes of the two implementations alternate, so that a machine whose speed
+// drifts slows both. False when a result differs from the reference's.
 bool QueryBench(const DetectorBenchArgs& args, const RunConfig& config, const std::shared_ptr<const Vocabulary>& shared_vocabulary,
                 const std::vector<Features>& features) {
   const Vocabulary& vocabulary = *shared_vocabulary;
@@ -84,39 +84,34 @@ bool QueryBench(const DetectorBenchArgs& args, const RunConfig& config, const st
       reference.Add(bows[next % bows.size()]);
       ++next;
     }
+    // The detector's query: every frame up to a little before the newest (its dislocal window).
+    std::vector<std::pair<std::size_t, std::int64_t>> queries;  // (bag, max_frame)
+    for (int q = 0; q < args.queries; ++q)
+      queries.emplace_back((static_cast<std::size_t>(q) * 7919) % bows.size(), static_cast<std::int64_t>(database.size()) - 1 - (q % 2 == 0 ? 0 : 20));
+    // Passes over all the queries, one implementation at a time (two passes each, in the order
+    // new, old, old, new), so that neither finds the postings of the same query cached by the other.
     std::vector<double> indexed, before, brute;
     bool same = true;
-    for (int q = 0; q < args.queries; ++q) {
-      const BowVector& query = bows[(static_cast<std::size_t>(q) * 7919) % bows.size()];
-      // The detector's query: every frame up to a little before the newest (its dislocal window).
-      const std::int64_t last = static_cast<std::int64_t>(database.size()) - 1 - (q % 2 == 0 ? 0 : 20);
-      auto start = SteadyClock::now();
-      const auto results = database.Query(query, config.detector.max_db_results, last);
-      const double ms = MillisecondsSince(start);
-      start = SteadyClock::now();
-      const auto expected = reference.Query(query, config.detector.max_db_results, last);
-      const double ref_ms = MillisecondsSince(start);
-      // Alternate which runs first: the second one finds the caches warmed by the first.
-      if (q % 4 < 2) {
-        indexed.push_back(ms);
-        before.push_back(ref_ms);
-      } else {
-        start = SteadyClock::now();
-        const auto again = reference.Query(query, config.detector.max_db_results, last);
-        before.push_back(MillisecondsSince(start));
-        start = SteadyClock::now();
-        const auto again_new = database.Query(query, config.detector.max_db_results, last);
-        indexed.push_back(MillisecondsSince(start));
-        same = same && again == expected && again_new == results;
+    std::vector<std::vector<QueryResult>> expected(queries.size());
+    for (int pass = 0; pass < 4; ++pass) {
+      const bool old = pass == 1 || pass == 2;
+      for (std::size_t q = 0; q < queries.size(); ++q) {
+        const BowVector& query = bows[queries[q].first];
+        const auto start = SteadyClock::now();
+        auto results = old ? reference.Query(query, config.detector.max_db_results, queries[q].second)
+                           : database.Query(query, config.detector.max_db_results, queries[q].second);
+        (old ? before : indexed).push_back(MillisecondsSince(start));
+        if (pass == 0) expected[q] = std::move(results);
+        else same = same && results == expected[q];
       }
-      same = same && results == expected;
-      if (target <= args.brute_max && q < std::max(3, args.queries / 10)) {  // the scan is slow: fewer repeats
-        start = SteadyClock::now();
-        double best = 0.0;
-        for (std::size_t f = 0; f < database.size(); ++f) best = std::max(best, vocabulary.Score(query, bows[f % bows.size()]));
-        brute.push_back(MillisecondsSince(start));
-        if (results.empty() || best <= 0.0) std::cerr << "warning: empty query result\n";
-      }
+    }
+    for (std::size_t q = 0; target <= args.brute_max && q < std::max<std::size_t>(3, queries.size() / 10); ++q) {  // slow: fewer repeats
+      const BowVector& query = bows[queries[q].first];
+      const auto start = SteadyClock::now();
+      double best = 0.0;
+      for (std::size_t f = 0; f < database.size(); ++f) best = std::max(best, vocabulary.Score(query, bows[f % bows.size()]));
+      brute.push_back(MillisecondsSince(start));
+      if (expected[q].empty() || best <= 0.0) std::cerr << "warning: empty query result\n";
     }
     all_same = all_same && same;
     const double ms = UpperMedian(indexed), ref_ms = UpperMedian(before);

@@ -67,10 +67,25 @@ class Database {
   };
   std::shared_ptr<const Vocabulary> vocabulary_;
   int direct_index_levels_up_;
-  std::vector<std::vector<Posting>> postings_;  // per word, frames ascending
-  std::vector<std::vector<WordId>> frame_words_;  // per frame, its words (to rebuild its vector)
+  // The inverted index, per word its postings in frame order, in two parts: the frames before
+  // first_tail_frame_ in flat arrays laid out word after word (word w's postings at
+  // [frozen_offsets_[w], frozen_offsets_[w + 1]) of frozen_frames_ / frozen_weights_), which a
+  // query reads as a few long sequential streams in address order; the later frames in a short
+  // vector per word (tail_), merged into the flat arrays once they hold more than an eighth of
+  // them (each posting is copied about 9 times over the database's life).
+  std::vector<std::uint64_t> frozen_offsets_;  // num_words + 1
+  std::vector<FrameId> frozen_frames_;
+  std::vector<float> frozen_weights_;
+  std::vector<std::vector<Posting>> tail_;  // per word, frames >= first_tail_frame_
+  FrameId first_tail_frame_ = 0;
+  std::size_t tail_postings_ = 0;
+  // Per frame, its words (to rebuild its vector): frame f's at [frame_word_offsets_[f], [f + 1]).
+  std::vector<std::uint64_t> frame_word_offsets_ = {0};
+  std::vector<WordId> frame_words_;
   std::vector<FeatureVector> direct_index_;
   std::size_t num_postings_ = 0;
+  FrameId AddFrame(const BowVector& bow, const FeatureVector& direct_index, bool merge_tail);
+  void MergeTail();
   template <ScoringType S>
   void Accumulate(const BowVector& bow, FrameId last, double log_eps) const;
   // Query scratch: dense accumulated score per frame, all zero between queries.

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "loopdetect/core/binary_io.h"
 #include "loopdetect/core/file_util.h"
@@ -17,30 +19,39 @@ constexpr std::uint32_t kDatabaseVersion = 1;
 
 }  // namespace
 
+// Tail postings below which the tail is never merged (a few frames' worth: tiny databases merge
+// rarely), and the share of the flat arrays above which it is.
+constexpr std::size_t kMinTailPostings = 4096;
+constexpr std::size_t kTailShareDivisor = 8;
+
 Database::Database(std::shared_ptr<const Vocabulary> vocabulary, int direct_index_levels_up)
     : vocabulary_(std::move(vocabulary)), direct_index_levels_up_(direct_index_levels_up) {
   if (!vocabulary_ || vocabulary_->empty()) throw InvalidArgumentError("Database needs a non-empty vocabulary");
   if (direct_index_levels_up < 0 || direct_index_levels_up >= vocabulary_->levels())
     throw InvalidArgumentError("direct_index_levels_up must be in 0.." + std::to_string(vocabulary_->levels() - 1) + " (got " +
                                std::to_string(direct_index_levels_up) + ")");
-  postings_.resize(vocabulary_->num_words());
+  frozen_offsets_.assign(vocabulary_->num_words() + 1, 0);
+  tail_.resize(vocabulary_->num_words());
 }
 
-FrameId Database::Add(const BowVector& bow, const FeatureVector& direct_index) {
+FrameId Database::Add(const BowVector& bow, const FeatureVector& direct_index) { return AddFrame(bow, direct_index, true); }
+
+FrameId Database::AddFrame(const BowVector& bow, const FeatureVector& direct_index, bool merge_tail) {
   if (direct_index_.size() >= std::numeric_limits<FrameId>::max()) throw InvalidArgumentError("database is full");
-  const auto frame = static_cast<FrameId>(direct_index_.size());
-  std::vector<WordId> words;
-  words.reserve(bow.size());
-  for (const BowEntry& e : bow.entries) {
-    if (e.word >= postings_.size())
+  for (const BowEntry& e : bow.entries)  // checked before anything is stored: a refused frame leaves no trace
+    if (e.word >= tail_.size())
       throw InvalidArgumentError("bag of words has word " + std::to_string(e.word) + " outside the vocabulary");
-    postings_[e.word].push_back({frame, static_cast<float>(e.weight)});
-    words.push_back(e.word);
+  const auto frame = static_cast<FrameId>(direct_index_.size());
+  for (const BowEntry& e : bow.entries) {
+    tail_[e.word].push_back({frame, static_cast<float>(e.weight)});
+    frame_words_.push_back(e.word);
   }
-  num_postings_ += words.size();
-  frame_words_.push_back(std::move(words));
+  frame_word_offsets_.push_back(frame_words_.size());
+  num_postings_ += bow.entries.size();
+  tail_postings_ += bow.entries.size();
   direct_index_.push_back(direct_index);
   accumulated_.push_back(0.0);
+  if (merge_tail && tail_postings_ > kMinTailPostings && tail_postings_ * kTailShareDivisor > frozen_frames_.size()) MergeTail();
   return frame;
 }
 
@@ -51,17 +62,75 @@ FrameId Database::Add(const std::vector<Descriptor256>& descriptors) {
   return Add(bow, fv);
 }
 
+void Database::MergeTail() {
+  const std::size_t words = tail_.size();
+  std::vector<std::uint64_t> offsets(words + 1, 0);
+  std::vector<FrameId> frames(frozen_frames_.size() + tail_postings_);
+  std::vector<float> weights(frames.size());
+  std::size_t at = 0;
+  for (std::size_t w = 0; w < words; ++w) {
+    offsets[w] = at;
+    const std::size_t begin = frozen_offsets_[w], end = frozen_offsets_[w + 1];
+    std::copy(frozen_frames_.begin() + begin, frozen_frames_.begin() + end, frames.begin() + at);
+    std::copy(frozen_weights_.begin() + begin, frozen_weights_.begin() + end, weights.begin() + at);
+    at += end - begin;
+    for (const Posting& p : tail_[w]) {
+      frames[at] = p.frame;
+      weights[at++] = p.weight;
+    }
+    std::vector<Posting>().swap(tail_[w]);  // released: the next tail grows from empty
+  }
+  offsets[words] = at;
+  frozen_offsets_ = std::move(offsets);
+  frozen_frames_ = std::move(frames);
+  frozen_weights_ = std::move(weights);
+  first_tail_frame_ = static_cast<FrameId>(size());
+  tail_postings_ = 0;
+}
+
 // One pass over the touched postings into a dense per-frame array; no per-posting bookkeeping,
-// the array is scanned once afterwards (a 20k-frame scan costs less than tracking touches).
+// the array is scanned once afterwards (a 20k-frame scan costs less than tracking touches). The
+// sums add each frame's terms in the order of the query's words, as the layout before the flat
+// arrays did, so that the scores are the same bit for bit. The next words' offsets and first
+// postings are prefetched: a query's words are scattered over the index, and a posting list is
+// short next to the latency of its first cache miss.
 template <ScoringType S>
 void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) const {
+  constexpr std::size_t kOffsetsAhead = 16, kPostingsAhead = 6;
   double* acc = accumulated_.data();
-  for (const BowEntry& e : bow.entries) {
-    if (e.word >= postings_.size()) continue;
+  const BowEntry* entries = bow.entries.data();
+  const std::size_t n = bow.entries.size(), words = tail_.size();
+  const std::uint64_t* offsets = frozen_offsets_.data();
+  const FrameId* frames = frozen_frames_.data();
+  const float* weights = frozen_weights_.data();
+  // The flat postings hold frames < first_tail_frame_: all of them count when last is at least
+  // first_tail_frame_ - 1, and the tail only when last >= first_tail_frame_.
+  const bool reaches_tail = last >= first_tail_frame_;
+  const bool all_flat = static_cast<std::uint64_t>(last) + 1 >= first_tail_frame_;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i + kOffsetsAhead < n && entries[i + kOffsetsAhead].word < words) {
+      __builtin_prefetch(offsets + entries[i + kOffsetsAhead].word);
+      if (reaches_tail) __builtin_prefetch(&tail_[entries[i + kOffsetsAhead].word]);
+    }
+    if (i + kPostingsAhead < n && entries[i + kPostingsAhead].word < words) {
+      const std::uint64_t o = offsets[entries[i + kPostingsAhead].word];
+      __builtin_prefetch(frames + o);
+      __builtin_prefetch(weights + o);
+      if (reaches_tail) __builtin_prefetch(tail_[entries[i + kPostingsAhead].word].data());
+    }
+    const BowEntry& e = entries[i];
+    if (e.word >= words) continue;
     const double q = e.weight;
     if (q <= 0.0) continue;
-    for (const Posting& p : postings_[e.word]) {
-      if (p.frame > last) break;  // postings are in frame order
+    std::uint64_t end = offsets[e.word + 1];
+    const std::uint64_t begin = offsets[e.word];
+    // All flat postings are <= last unless the query asks for an earlier database (rare): then
+    // the list's end moves to the first frame past it, and the loop runs without a check.
+    if (!all_flat) end = std::upper_bound(frames + begin, frames + end, last) - frames;
+    for (std::uint64_t j = begin; j < end; ++j) acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
+    if (!reaches_tail) continue;
+    for (const Posting& p : tail_[e.word]) {
+      if (p.frame > last) break;
       acc[p.frame] += internal::PostingTerm<S>(q, p.weight, log_eps);
     }
   }
@@ -76,21 +145,31 @@ std::vector<QueryResult> Database::Query(const BowVector& bow, int max_results, 
   const double kl_constant = internal::KlConstant(scoring, bow, log_eps);
   // Every term above is non-zero for positive weights, so a zero sum means "no shared word".
   internal::BestResults best(static_cast<std::size_t>(max_results), static_cast<std::size_t>(last) + 1);
+  double* acc = accumulated_.data();
   for (FrameId f = 0; f <= last; ++f) {
-    const double acc = accumulated_[f];
-    if (acc == 0.0) continue;
-    accumulated_[f] = 0.0;
-    best.Offer({f, internal::ScoreOfSum(scoring, acc, kl_constant)});
+    const double sum = acc[f];
+    if (sum == 0.0) continue;
+    acc[f] = 0.0;
+    best.Offer({f, internal::ScoreOfSum(scoring, sum, kl_constant)});
   }
   return best.Take();
 }
 
 BowVector Database::bow(FrameId frame) const {
+  if (frame >= size()) throw std::out_of_range("Database::bow: frame " + std::to_string(frame) + " is not in the database");
   BowVector bow;
-  for (WordId w : frame_words_.at(frame)) {
-    const auto& list = postings_[w];
-    auto it = std::lower_bound(list.begin(), list.end(), frame, [](const Posting& p, FrameId f) { return p.frame < f; });
-    bow.entries.push_back({w, static_cast<double>(it->weight)});
+  for (std::uint64_t i = frame_word_offsets_[frame]; i < frame_word_offsets_[frame + 1]; ++i) {
+    const WordId w = frame_words_[i];
+    float weight;
+    if (frame < first_tail_frame_) {
+      const auto begin = frozen_frames_.begin() + static_cast<std::ptrdiff_t>(frozen_offsets_[w]);
+      const auto end = frozen_frames_.begin() + static_cast<std::ptrdiff_t>(frozen_offsets_[w + 1]);
+      weight = frozen_weights_[static_cast<std::size_t>(std::lower_bound(begin, end, frame) - frozen_frames_.begin())];
+    } else {
+      const auto& list = tail_[w];
+      weight = std::lower_bound(list.begin(), list.end(), frame, [](const Posting& p, FrameId f) { return p.frame < f; })->weight;
+    }
+    bow.entries.push_back({w, static_cast<double>(weight)});
   }
   return bow;
 }
@@ -153,8 +232,9 @@ Database Database::Deserialize(internal::BinaryReader* in, std::shared_ptr<const
         ok = fv.nodes[i] < num_nodes && fv.offsets[i] <= fv.offsets[i + 1] && (i == 0 || fv.nodes[i - 1] < fv.nodes[i]);
       if (!ok) in->Fail("frame " + std::to_string(f) + ": invalid direct index");
     }
-    db.Add(bow, fv);
+    db.AddFrame(bow, fv, false);
   }
+  db.MergeTail();  // once, instead of the ~log(frames) merges of adding the frames one by one
   return db;
 }
 
