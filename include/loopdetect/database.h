@@ -44,6 +44,9 @@ class Database {
 
   std::size_t size() const { return direct_index_.size(); }
   std::size_t num_postings() const { return num_postings_; }
+  // Bytes held by the inverted index (postings with their spare room, per-word spans and
+  // overflow) and the per-frame word lists; not the direct index.
+  std::size_t inverted_index_bytes() const;
   const Vocabulary& vocabulary() const { return *vocabulary_; }
   const std::shared_ptr<const Vocabulary>& shared_vocabulary() const { return vocabulary_; }
   int direct_index_levels_up() const { return direct_index_levels_up_; }
@@ -67,25 +70,30 @@ class Database {
   };
   std::shared_ptr<const Vocabulary> vocabulary_;
   int direct_index_levels_up_;
-  // The inverted index, per word its postings in frame order, in two parts: the frames before
-  // first_tail_frame_ in flat arrays laid out word after word (word w's postings at
-  // [frozen_offsets_[w], frozen_offsets_[w + 1]) of frozen_frames_ / frozen_weights_), which a
-  // query reads as a few long sequential streams in address order; the later frames in a short
-  // vector per word (tail_), merged into the flat arrays once they hold more than an eighth of
-  // them (each posting is copied about 9 times over the database's life).
-  std::vector<std::uint64_t> frozen_offsets_;  // num_words + 1
-  std::vector<FrameId> frozen_frames_;
-  std::vector<float> frozen_weights_;
-  std::vector<std::vector<Posting>> tail_;  // per word, frames >= first_tail_frame_
-  FrameId first_tail_frame_ = 0;
-  std::size_t tail_postings_ = 0;
+  // The inverted index, per word its postings in frame order: word w's first postings in
+  // flat arrays laid out word after word (frames_ / weights_ [spans_[w].begin, + size)), each
+  // word's span with room to grow (a quarter more, and 2) so that a new frame's postings go
+  // into place, and a query reads its words' postings as sequential streams in address order.
+  // A posting that finds its word's span full goes to the word's overflow vector; once those hold
+  // a thirty-second of all postings the arrays are laid out anew (each posting is copied about 6
+  // times over the database's life).
+  struct WordSpan {
+    std::uint64_t begin = 0;
+    std::uint32_t size = 0;
+    std::uint32_t capacity = 0;
+  };
+  std::vector<WordSpan> spans_;  // per word
+  std::vector<FrameId> frames_;
+  std::vector<float> weights_;
+  std::vector<std::vector<Posting>> overflow_;  // per word, after its span's postings
+  std::size_t overflow_postings_ = 0;
   // Per frame, its words (to rebuild its vector): frame f's at [frame_word_offsets_[f], [f + 1]).
   std::vector<std::uint64_t> frame_word_offsets_ = {0};
   std::vector<WordId> frame_words_;
   std::vector<FeatureVector> direct_index_;
   std::size_t num_postings_ = 0;
-  FrameId AddFrame(const BowVector& bow, const FeatureVector& direct_index, bool merge_tail);
-  void MergeTail();
+  FrameId AddFrame(const BowVector& bow, const FeatureVector& direct_index, bool relayout);
+  void Relayout();
   template <ScoringType S>
   void Accumulate(const BowVector& bow, FrameId last, double log_eps) const;
   // Query scratch: dense accumulated score per frame, all zero between queries.

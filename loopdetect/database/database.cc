@@ -19,10 +19,10 @@ constexpr std::uint32_t kDatabaseVersion = 1;
 
 }  // namespace
 
-// Tail postings below which the tail is never merged (a few frames' worth: tiny databases merge
-// rarely), and the share of the flat arrays above which it is.
-constexpr std::size_t kMinTailPostings = 4096;
-constexpr std::size_t kTailShareDivisor = 8;
+// Overflow postings below which the arrays are never laid out anew (a few frames' worth: tiny
+// databases rarely are), and the share of all postings above which they are.
+constexpr std::size_t kMinOverflowPostings = 4096;
+constexpr std::size_t kOverflowShareDivisor = 32;
 
 Database::Database(std::shared_ptr<const Vocabulary> vocabulary, int direct_index_levels_up)
     : vocabulary_(std::move(vocabulary)), direct_index_levels_up_(direct_index_levels_up) {
@@ -30,28 +30,36 @@ Database::Database(std::shared_ptr<const Vocabulary> vocabulary, int direct_inde
   if (direct_index_levels_up < 0 || direct_index_levels_up >= vocabulary_->levels())
     throw InvalidArgumentError("direct_index_levels_up must be in 0.." + std::to_string(vocabulary_->levels() - 1) + " (got " +
                                std::to_string(direct_index_levels_up) + ")");
-  frozen_offsets_.assign(vocabulary_->num_words() + 1, 0);
-  tail_.resize(vocabulary_->num_words());
+  spans_.resize(vocabulary_->num_words());
+  overflow_.resize(vocabulary_->num_words());
 }
 
 FrameId Database::Add(const BowVector& bow, const FeatureVector& direct_index) { return AddFrame(bow, direct_index, true); }
 
-FrameId Database::AddFrame(const BowVector& bow, const FeatureVector& direct_index, bool merge_tail) {
+FrameId Database::AddFrame(const BowVector& bow, const FeatureVector& direct_index, bool relayout) {
   if (direct_index_.size() >= std::numeric_limits<FrameId>::max()) throw InvalidArgumentError("database is full");
   for (const BowEntry& e : bow.entries)  // checked before anything is stored: a refused frame leaves no trace
-    if (e.word >= tail_.size())
+    if (e.word >= spans_.size())
       throw InvalidArgumentError("bag of words has word " + std::to_string(e.word) + " outside the vocabulary");
   const auto frame = static_cast<FrameId>(direct_index_.size());
   for (const BowEntry& e : bow.entries) {
-    tail_[e.word].push_back({frame, static_cast<float>(e.weight)});
+    WordSpan& span = spans_[e.word];
+    const auto weight = static_cast<float>(e.weight);
+    if (span.size < span.capacity) {  // a full span stays full: the word's later postings follow in overflow_
+      frames_[span.begin + span.size] = frame;
+      weights_[span.begin + span.size] = weight;
+      ++span.size;
+    } else {
+      overflow_[e.word].push_back({frame, weight});
+      ++overflow_postings_;
+    }
     frame_words_.push_back(e.word);
   }
   frame_word_offsets_.push_back(frame_words_.size());
   num_postings_ += bow.entries.size();
-  tail_postings_ += bow.entries.size();
   direct_index_.push_back(direct_index);
   accumulated_.push_back(0.0);
-  if (merge_tail && tail_postings_ > kMinTailPostings && tail_postings_ * kTailShareDivisor > frozen_frames_.size()) MergeTail();
+  if (relayout && overflow_postings_ > kMinOverflowPostings && overflow_postings_ * kOverflowShareDivisor > num_postings_) Relayout();
   return frame;
 }
 
@@ -62,74 +70,82 @@ FrameId Database::Add(const std::vector<Descriptor256>& descriptors) {
   return Add(bow, fv);
 }
 
-void Database::MergeTail() {
-  const std::size_t words = tail_.size();
-  std::vector<std::uint64_t> offsets(words + 1, 0);
-  std::vector<FrameId> frames(frozen_frames_.size() + tail_postings_);
-  std::vector<float> weights(frames.size());
-  std::size_t at = 0;
-  for (std::size_t w = 0; w < words; ++w) {
-    offsets[w] = at;
-    const std::size_t begin = frozen_offsets_[w], end = frozen_offsets_[w + 1];
-    std::copy(frozen_frames_.begin() + begin, frozen_frames_.begin() + end, frames.begin() + at);
-    std::copy(frozen_weights_.begin() + begin, frozen_weights_.begin() + end, weights.begin() + at);
-    at += end - begin;
-    for (const Posting& p : tail_[w]) {
+void Database::Relayout() {
+  std::vector<WordSpan> spans(spans_.size());
+  std::uint64_t total = 0;
+  for (std::size_t w = 0; w < spans.size(); ++w) {
+    const std::uint64_t count = spans_[w].size + overflow_[w].size();
+    const std::uint64_t capacity = count + count / 4 + 2;
+    if (capacity > std::numeric_limits<std::uint32_t>::max()) throw InvalidArgumentError("database: a word has too many postings");
+    spans[w].begin = total;
+    spans[w].size = static_cast<std::uint32_t>(count);
+    spans[w].capacity = static_cast<std::uint32_t>(capacity);
+    total += capacity;
+  }
+  std::vector<FrameId> frames(total);
+  std::vector<float> weights(total);
+  for (std::size_t w = 0; w < spans.size(); ++w) {
+    const WordSpan& from = spans_[w];
+    std::uint64_t at = spans[w].begin;
+    std::copy(frames_.begin() + from.begin, frames_.begin() + from.begin + from.size, frames.begin() + at);
+    std::copy(weights_.begin() + from.begin, weights_.begin() + from.begin + from.size, weights.begin() + at);
+    at += from.size;
+    for (const Posting& p : overflow_[w]) {
       frames[at] = p.frame;
       weights[at++] = p.weight;
     }
-    std::vector<Posting>().swap(tail_[w]);  // released: the next tail grows from empty
+    std::vector<Posting>().swap(overflow_[w]);
   }
-  offsets[words] = at;
-  frozen_offsets_ = std::move(offsets);
-  frozen_frames_ = std::move(frames);
-  frozen_weights_ = std::move(weights);
-  first_tail_frame_ = static_cast<FrameId>(size());
-  tail_postings_ = 0;
+  spans_ = std::move(spans);
+  frames_ = std::move(frames);
+  weights_ = std::move(weights);
+  overflow_postings_ = 0;
+}
+
+std::size_t Database::inverted_index_bytes() const {
+  std::size_t bytes = frames_.capacity() * sizeof(FrameId) + weights_.capacity() * sizeof(float) +
+                      spans_.capacity() * sizeof(WordSpan) + overflow_.capacity() * sizeof(std::vector<Posting>) +
+                      frame_word_offsets_.capacity() * sizeof(std::uint64_t) + frame_words_.capacity() * sizeof(WordId);
+  for (const auto& o : overflow_) bytes += o.capacity() * sizeof(Posting);
+  return bytes;
 }
 
 // One pass over the touched postings into a dense per-frame array; no per-posting bookkeeping,
 // the array is scanned once afterwards (a 20k-frame scan costs less than tracking touches). The
-// sums add each frame's terms in the order of the query's words, as the layout before the flat
-// arrays did, so that the scores are the same bit for bit. The next words' offsets and first
-// postings are prefetched: a query's words are scattered over the index, and a posting list is
-// short next to the latency of its first cache miss.
+// sums add each frame's terms in the order of the query's words, as the vector-per-word layout
+// before did, so that the scores are the same bit for bit. The spans of the next words and their
+// first postings are prefetched: a query's words are scattered over the index, and a posting
+// list is short next to the latency of its first cache miss.
 template <ScoringType S>
 void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) const {
-  constexpr std::size_t kOffsetsAhead = 16, kPostingsAhead = 6;
+  constexpr std::size_t kSpansAhead = 16, kPostingsAhead = 6;
   double* acc = accumulated_.data();
   const BowEntry* entries = bow.entries.data();
-  const std::size_t n = bow.entries.size(), words = tail_.size();
-  const std::uint64_t* offsets = frozen_offsets_.data();
-  const FrameId* frames = frozen_frames_.data();
-  const float* weights = frozen_weights_.data();
-  // The flat postings hold frames < first_tail_frame_: all of them count when last is at least
-  // first_tail_frame_ - 1, and the tail only when last >= first_tail_frame_.
-  const bool reaches_tail = last >= first_tail_frame_;
-  const bool all_flat = static_cast<std::uint64_t>(last) + 1 >= first_tail_frame_;
+  const std::size_t n = bow.entries.size(), words = spans_.size();
+  const WordSpan* spans = spans_.data();
+  const FrameId* frames = frames_.data();
+  const float* weights = weights_.data();
   for (std::size_t i = 0; i < n; ++i) {
-    if (i + kOffsetsAhead < n && entries[i + kOffsetsAhead].word < words) {
-      __builtin_prefetch(offsets + entries[i + kOffsetsAhead].word);
-      if (reaches_tail) __builtin_prefetch(&tail_[entries[i + kOffsetsAhead].word]);
-    }
+    if (i + kSpansAhead < n && entries[i + kSpansAhead].word < words) __builtin_prefetch(spans + entries[i + kSpansAhead].word);
     if (i + kPostingsAhead < n && entries[i + kPostingsAhead].word < words) {
-      const std::uint64_t o = offsets[entries[i + kPostingsAhead].word];
-      __builtin_prefetch(frames + o);
-      __builtin_prefetch(weights + o);
-      if (reaches_tail) __builtin_prefetch(tail_[entries[i + kPostingsAhead].word].data());
+      const std::uint64_t b = spans[entries[i + kPostingsAhead].word].begin;
+      __builtin_prefetch(frames + b);
+      __builtin_prefetch(weights + b);
     }
     const BowEntry& e = entries[i];
     if (e.word >= words) continue;
     const double q = e.weight;
     if (q <= 0.0) continue;
-    std::uint64_t end = offsets[e.word + 1];
-    const std::uint64_t begin = offsets[e.word];
-    // All flat postings are <= last unless the query asks for an earlier database (rare): then
-    // the list's end moves to the first frame past it, and the loop runs without a check.
-    if (!all_flat) end = std::upper_bound(frames + begin, frames + end, last) - frames;
-    for (std::uint64_t j = begin; j < end; ++j) acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
-    if (!reaches_tail) continue;
-    for (const Posting& p : tail_[e.word]) {
+    const WordSpan span = spans[e.word];
+    const std::uint64_t end = span.begin + span.size;
+    std::uint64_t j = span.begin;
+    for (; j < end; ++j) {
+      const FrameId f = frames[j];
+      if (f > last) break;  // postings are in frame order
+      acc[f] += internal::PostingTerm<S>(q, weights[j], log_eps);
+    }
+    if (j < end || span.size < span.capacity) continue;  // stopped at `last`, or no overflow
+    for (const Posting& p : overflow_[e.word]) {
       if (p.frame > last) break;
       acc[p.frame] += internal::PostingTerm<S>(q, p.weight, log_eps);
     }
@@ -160,13 +176,14 @@ BowVector Database::bow(FrameId frame) const {
   BowVector bow;
   for (std::uint64_t i = frame_word_offsets_[frame]; i < frame_word_offsets_[frame + 1]; ++i) {
     const WordId w = frame_words_[i];
+    const WordSpan& span = spans_[w];
+    const FrameId* begin = frames_.data() + span.begin;
+    const FrameId* end = begin + span.size;
     float weight;
-    if (frame < first_tail_frame_) {
-      const auto begin = frozen_frames_.begin() + static_cast<std::ptrdiff_t>(frozen_offsets_[w]);
-      const auto end = frozen_frames_.begin() + static_cast<std::ptrdiff_t>(frozen_offsets_[w + 1]);
-      weight = frozen_weights_[static_cast<std::size_t>(std::lower_bound(begin, end, frame) - frozen_frames_.begin())];
+    if (span.size > 0 && end[-1] >= frame) {
+      weight = weights_[static_cast<std::size_t>(std::lower_bound(begin, end, frame) - frames_.data())];
     } else {
-      const auto& list = tail_[w];
+      const auto& list = overflow_[w];
       weight = std::lower_bound(list.begin(), list.end(), frame, [](const Posting& p, FrameId f) { return p.frame < f; })->weight;
     }
     bow.entries.push_back({w, static_cast<double>(weight)});
@@ -234,7 +251,7 @@ Database Database::Deserialize(internal::BinaryReader* in, std::shared_ptr<const
     }
     db.AddFrame(bow, fv, false);
   }
-  db.MergeTail();  // once, instead of the ~log(frames) merges of adding the frames one by one
+  db.Relayout();  // once, instead of the ~log(frames) times of adding the frames one by one
   return db;
 }
 

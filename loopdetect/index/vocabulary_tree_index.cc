@@ -39,16 +39,13 @@ double VocabularyTreeIndex::ScoreAdded(const IndexedFrame& query, FrameId frame)
 FrameId VocabularyTreeIndex::Add(const IndexedFrame& frame) { return database_.Add(frame.bow, frame.groups); }
 
 std::size_t VocabularyTreeIndex::MemoryBytes() const {
-  // Postings (frame + float weight), the per-frame word lists (+ an offset per frame), and the
-  // direct index.
-  std::size_t bytes = database_.num_postings() * (sizeof(FrameId) + sizeof(float) + sizeof(WordId)) +
-                      database_.size() * sizeof(std::uint64_t);
+  // The inverted index (postings with their spare room, per-frame word lists) and the direct index.
+  std::size_t bytes = database_.inverted_index_bytes();
   for (FrameId f = 0; f < database_.size(); ++f) {
     const FeatureVector& fv = database_.direct_index(f);
     bytes += (fv.nodes.size() + fv.offsets.size() + fv.feature_indices.size()) * sizeof(std::uint32_t);
   }
-  // Per word: its offset into the flat postings and its tail (a vector).
-  return bytes + database_.vocabulary().num_words() * (sizeof(std::uint64_t) + 3 * sizeof(void*));
+  return bytes;
 }
 
 void VocabularyTreeIndex::Serialize(internal::BinaryWriter* out) const {
