@@ -137,14 +137,13 @@ void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) co
     const double q = e.weight;
     if (q <= 0.0) continue;
     const WordSpan span = spans[e.word];
-    const std::uint64_t end = span.begin + span.size;
-    std::uint64_t j = span.begin;
-    for (; j < end; ++j) {
-      const FrameId f = frames[j];
-      if (f > last) break;  // postings are in frame order
-      acc[f] += internal::PostingTerm<S>(q, weights[j], log_eps);
-    }
-    if (j < end || span.size < span.capacity) continue;  // stopped at `last`, or no overflow
+    std::uint64_t end = span.begin + span.size;
+    // Postings are in frame order: those past `last` (the query's dislocal window, usually) are
+    // at the end, cut off before the loop so that it runs without a check.
+    const bool past_last = span.size > 0 && frames[end - 1] > last;
+    while (end > span.begin && frames[end - 1] > last) --end;
+    for (std::uint64_t j = span.begin; j < end; ++j) acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
+    if (past_last || span.size < span.capacity) continue;  // the overflow is past `last`, or empty
     for (const Posting& p : overflow_[e.word]) {
       if (p.frame > last) break;
       acc[p.frame] += internal::PostingTerm<S>(q, p.weight, log_eps);
