@@ -2,7 +2,10 @@
 // along a route that revisits earlier stretches, so that there are loops) through
 // LoopDetector::Process and reports, every --report-every frames, the resident memory, its
 // growth per frame and per database posting, and the per-frame query time; then the query time
-// at 10k / 25k / 50k frames and the bytes per posting overall. Not a test: numbers to read.
+// at 5k / 20k / 50k / 100k frames and the bytes per posting overall. At those sizes it also
+// times the database query on the drive's bags beside the query as it was before the flat-array
+// rewrite (tools/reference_query.h, fed the same bags; the results must be identical), in
+// alternating passes over the last 200 frames' bags. Not a test: numbers to read.
 #include "tools/bench_soak.h"
 
 #include <unistd.h>
@@ -16,8 +19,10 @@
 #include <vector>
 
 #include "loopdetect/core/timing.h"
+#include "loopdetect/database.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
+#include "tools/reference_query.h"
 #include "tools/synthetic_drive.h"
 
 namespace loopdetect::cli {
@@ -30,6 +35,7 @@ struct SoakArgs {
   int levels = 5;
   int revisit_every = 1000;
   std::uint64_t seed = 1;
+  bool compare = true;  // time the database query beside the reference at the marks
 };
 
 // Resident set size of this process, bytes (/proc/self/statm).
@@ -58,7 +64,18 @@ int RunSoak(const SoakArgs& args) {
   std::size_t rss_last = rss_start, postings_last = 0;
   std::vector<double> query_ms, total_ms;  // of the frames since the last report
   std::vector<std::pair<int, double>> marks;  // (frames, median query ms over the 1000 frames before)
-  const std::vector<int> mark_frames = {10000, 25000, 50000};
+  const std::vector<int> mark_frames = {5000, 20000, 50000, 100000};
+  // The same bags in a database of their own and in the reference (the detector's index is not
+  // reachable from here), for the comparison at the marks.
+  Database shadow(vocabulary, options.direct_index_levels_up);
+  ReferenceQueryIndex reference(vocabulary->num_words(), vocabulary->scoring());
+  std::vector<BowVector> recent_bows;  // last 200 frames
+  struct Comparison {
+    int frames;
+    double ms, reference_ms;
+    bool same;
+  };
+  std::vector<Comparison> comparisons;
   std::vector<double> recent_query;  // last 1000 frames
   // A detection is right when the match shows the query's place: the two views share landmarks
   // (route positions closer than features / landmarks per frame). Revisit frames are those that
@@ -86,8 +103,38 @@ int RunSoak(const SoakArgs& args) {
       ++(std::abs(a - b) < args.features / drive_options.landmarks_per_frame ? right : wrong);
     }
     const int done = i + 1;
-    if (std::find(mark_frames.begin(), mark_frames.end(), done) != mark_frames.end())
+    if (args.compare) {
+      BowVector bow;
+      FeatureVector fv;
+      vocabulary->Transform(drive.Frame(frame).descriptors, options.direct_index_levels_up, &bow, &fv);
+      shadow.Add(bow, fv);
+      reference.Add(bow);
+      recent_bows.push_back(std::move(bow));
+      if (recent_bows.size() > 200) recent_bows.erase(recent_bows.begin());
+    }
+    if (std::find(mark_frames.begin(), mark_frames.end(), done) != mark_frames.end()) {
       marks.emplace_back(done, internal::UpperMedian(recent_query));
+      if (args.compare) {
+        // The detector's query: all frames but those of its dislocal window (dislocal_s at the
+        // drive's 10 frames a second).
+        const std::int64_t last = done - 1 - static_cast<std::int64_t>(options.dislocal_s * 10.0);
+        std::vector<double> ms, reference_ms;
+        bool same = true;
+        std::vector<std::vector<QueryResult>> expected(recent_bows.size());
+        for (int pass = 0; pass < 4; ++pass) {
+          const bool old = pass == 1 || pass == 2;
+          for (std::size_t q = 0; q < recent_bows.size(); ++q) {
+            const auto start = internal::SteadyClock::now();
+            auto results = old ? reference.Query(recent_bows[q], options.max_db_results, last)
+                               : shadow.Query(recent_bows[q], options.max_db_results, last);
+            (old ? reference_ms : ms).push_back(internal::MillisecondsSince(start));
+            if (pass == 0) expected[q] = std::move(results);
+            else same = same && results == expected[q];
+          }
+        }
+        comparisons.push_back({done, internal::UpperMedian(ms), internal::UpperMedian(reference_ms), same});
+      }
+    }
     if (done % args.report_every == 0 || done == args.frames) {
       const DetectorStats s = detector.stats();
       const std::size_t rss = ResidentBytes();
@@ -108,7 +155,14 @@ int RunSoak(const SoakArgs& args) {
   const double grown = static_cast<double>(ResidentBytes()) - static_cast<double>(rss_start);
   std::printf("\nquery time (median of the 1000 frames before):");
   for (const auto& [frames, ms] : marks) std::printf("  %dk frames %.3f ms", frames / 1000, ms);
-  if (marks.empty()) std::printf(" (10k / 25k / 50k frames not reached)");
+  if (marks.empty()) std::printf(" (5k / 20k / 50k / 100k frames not reached)");
+  if (!comparisons.empty()) std::printf("\ndatabase query on the drive's bags (median of 200 queries x 2 passes each, ms):");
+  bool all_same = true;
+  for (const Comparison& c : comparisons) {
+    std::printf("\n  %6d frames: %.3f ms, before the flat arrays %.3f ms (%.2fx), results %s", c.frames, c.ms, c.reference_ms,
+                c.reference_ms / std::max(1e-9, c.ms), c.same ? "identical" : "DIFFER");
+    all_same = all_same && c.same;
+  }
   std::printf("\nmemory: %.1f MiB grown over %zu frames = %.0f B/frame, %.1f B/posting (%zu postings, %.1f per frame)\n",
               grown / 1048576.0, s.frames, grown / static_cast<double>(s.frames), grown / static_cast<double>(std::max<std::size_t>(1, s.postings)),
               s.postings, static_cast<double>(s.postings) / static_cast<double>(s.frames));
@@ -122,7 +176,7 @@ int RunSoak(const SoakArgs& args) {
               per_feature, sizeof(Keypoint), sizeof(Descriptor256), sizeof(FrameId) + sizeof(float), sizeof(WordId), sizeof(std::uint32_t));
   std::printf("loops: %zu detections, %zu at the query's place (views sharing landmarks), %zu elsewhere; %zu of %zu revisit frames detected\n", right + wrong,
               right, wrong, revisit_loops, revisit_frames);
-  return kExitOk;
+  return all_same ? kExitOk : 1;
 }
 
 }  // namespace
@@ -135,6 +189,7 @@ void AddSoakBench(CLI::App* bench, Action* action) {
   soak->add_option("--report-every", args->report_every, "Print a line every N frames")->capture_default_str()->check(CLI::PositiveNumber);
   soak->add_option("--levels", args->levels, "Depth of the k=10 synthetic vocabulary")->capture_default_str()->check(CLI::Range(2, 6));
   soak->add_option("--revisit-every", args->revisit_every, "Frames between revisits of an earlier stretch")->capture_default_str()->check(CLI::Range(100, 1000000));
+  soak->add_flag("!--no-compare", args->compare, "Skip the comparison with the query before the flat arrays (saves its memory)");
   soak->add_option("--seed", args->seed, "Seed of the vocabulary and the drive")->capture_default_str();
   soak->callback([action, args] { *action = [args] { return RunSoak(*args); }; });
 }
