@@ -118,7 +118,7 @@ std::size_t Database::inverted_index_bytes() const {
 // list is short next to the latency of its first cache miss.
 template <ScoringType S>
 void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) const {
-  constexpr std::size_t kSpansAhead = 16, kPostingsAhead = 6;
+  constexpr std::size_t kSpansAhead = 16, kPostingsAhead = 6, kAccumulatorsAhead = 8;
   double* acc = accumulated_.data();
   const BowEntry* entries = bow.entries.data();
   const std::size_t n = bow.entries.size(), words = spans_.size();
@@ -142,7 +142,14 @@ void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) co
     // at the end, cut off before the loop so that it runs without a check.
     const bool past_last = span.size > 0 && frames[end - 1] > last;
     while (end > span.begin && frames[end - 1] > last) --end;
-    for (std::uint64_t j = span.begin; j < end; ++j) acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
+    // The frames' accumulators are scattered over the array (a cache miss each once it outgrows
+    // the cache): prefetched a few postings ahead.
+    std::uint64_t j = span.begin;
+    for (; j + kAccumulatorsAhead < end; ++j) {
+      __builtin_prefetch(acc + frames[j + kAccumulatorsAhead], 1);
+      acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
+    }
+    for (; j < end; ++j) acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
     if (past_last || span.size < span.capacity) continue;  // the overflow is past `last`, or empty
     for (const Posting& p : overflow_[e.word]) {
       if (p.frame > last) break;
@@ -159,15 +166,43 @@ std::vector<QueryResult> Database::Query(const BowVector& bow, int max_results, 
   internal::WithScoring(scoring, [&](auto s) { Accumulate<decltype(s)::value>(bow, last, log_eps); });
   const double kl_constant = internal::KlConstant(scoring, bow, log_eps);
   // Every term above is non-zero for positive weights, so a zero sum means "no shared word".
-  internal::BestResults best(static_cast<std::size_t>(max_results), static_cast<std::size_t>(last) + 1);
+  // The best max_results frames: a heap, worst kept on top, ordered as internal::BestResults
+  // orders (score, then lower frame first), which is a strict order, so the same frames in the
+  // same order as its. Except for KL the score never decreases with the sum, so a frame whose sum
+  // is below the worst kept one's cannot be better (equal score at best, and a higher frame id):
+  // it is skipped without computing its score, which is what most frames are once the heap is full.
+  struct Kept {
+    double score, sum;
+    FrameId frame;
+  };
+  const auto better = [](const Kept& a, const Kept& b) { return a.score > b.score || (a.score == b.score && a.frame < b.frame); };
+  const auto k = std::min(static_cast<std::size_t>(max_results), static_cast<std::size_t>(last) + 1);
+  std::vector<Kept> kept;
+  kept.reserve(k);
+  const bool monotone = scoring != ScoringType::kKL;
+  // Sum below which a frame is skipped: -inf until the heap is full (and always for KL). One
+  // branch a frame, not taken for most (`sum == 0` alone is taken at random on sparse data).
+  double skip_below = -std::numeric_limits<double>::infinity();
   double* acc = accumulated_.data();
   for (FrameId f = 0; f <= last; ++f) {
     const double sum = acc[f];
-    if (sum == 0.0) continue;
     acc[f] = 0.0;
-    best.Offer({f, internal::ScoreOfSum(scoring, sum, kl_constant)});
+    if (!((sum != 0.0) & !(sum < skip_below))) continue;
+    const Kept r{internal::ScoreOfSum(scoring, sum, kl_constant), sum, f};
+    if (kept.size() < k) {
+      kept.push_back(r);
+      std::push_heap(kept.begin(), kept.end(), better);
+    } else if (better(r, kept.front())) {
+      std::pop_heap(kept.begin(), kept.end(), better);
+      kept.back() = r;
+      std::push_heap(kept.begin(), kept.end(), better);
+    }
+    if (monotone && kept.size() == k) skip_below = kept.front().sum;
   }
-  return best.Take();
+  std::sort(kept.begin(), kept.end(), better);
+  std::vector<QueryResult> results(kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i) results[i] = {kept[i].frame, kept[i].score};
+  return results;
 }
 
 BowVector Database::bow(FrameId frame) const {
