@@ -172,7 +172,7 @@ int RunSoak(const SoakArgs& args) {
   const double per_feature = static_cast<double>(sizeof(Keypoint) + sizeof(Descriptor256) + sizeof(FrameId) + sizeof(float) +
                                                  sizeof(WordId) + sizeof(std::uint32_t));
   std::printf("expected from the data structures: %.0f B per feature (keypoint %zu + descriptor %zu + posting %zu + word %zu + "
-              "direct index %zu) + vector slack\n",
+              "direct index %zu) + vector slack + the posting lists' spare room (up to a quarter + 2 a word)\n",
               per_feature, sizeof(Keypoint), sizeof(Descriptor256), sizeof(FrameId) + sizeof(float), sizeof(WordId), sizeof(std::uint32_t));
   std::printf("loops: %zu detections, %zu at the query's place (views sharing landmarks), %zu elsewhere; %zu of %zu revisit frames detected\n", right + wrong,
               right, wrong, revisit_loops, revisit_frames);
