@@ -8,6 +8,7 @@
 
 #include "loopdetect/core/binary_io.h"
 #include "loopdetect/core/file_util.h"
+#include "loopdetect/core/huge_pages.h"
 #include "loopdetect/database/inverted_scoring.h"
 #include "loopdetect/errors.h"
 
@@ -82,19 +83,23 @@ void Database::Relayout() {
     spans[w].capacity = static_cast<std::uint32_t>(capacity);
     total += capacity;
   }
-  std::vector<FrameId> frames(total);
-  std::vector<float> weights(total);
+  // Filled in order, once (no zero-filling first), on huge pages where the system has them: the
+  // first-touch page faults of a few hundred MB would otherwise cost seconds on a VM.
+  std::vector<FrameId> frames;
+  std::vector<float> weights;
+  internal::ReserveHuge(&frames, total);
+  internal::ReserveHuge(&weights, total);
   for (std::size_t w = 0; w < spans.size(); ++w) {
     const WordSpan& from = spans_[w];
-    std::uint64_t at = spans[w].begin;
-    std::copy(frames_.begin() + from.begin, frames_.begin() + from.begin + from.size, frames.begin() + at);
-    std::copy(weights_.begin() + from.begin, weights_.begin() + from.begin + from.size, weights.begin() + at);
-    at += from.size;
+    frames.insert(frames.end(), frames_.begin() + from.begin, frames_.begin() + from.begin + from.size);
+    weights.insert(weights.end(), weights_.begin() + from.begin, weights_.begin() + from.begin + from.size);
     for (const Posting& p : overflow_[w]) {
-      frames[at] = p.frame;
-      weights[at++] = p.weight;
+      frames.push_back(p.frame);
+      weights.push_back(p.weight);
     }
     std::vector<Posting>().swap(overflow_[w]);
+    frames.resize(spans[w].begin + spans[w].capacity);  // the spare room
+    weights.resize(frames.size());
   }
   spans_ = std::move(spans);
   frames_ = std::move(frames);
