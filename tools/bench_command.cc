@@ -171,6 +171,9 @@ void AddBenchCommand(CLI::App& app, Action* action) {
   detector->add_option("--dloopdetector-times", detector_args->dloopdetector_times,
                        "DLoopDetector's per-frame times on the same frames (CSV with orb_ms, detect_ms columns): prints the speed-up")
       ->check(CLI::ExistingFile);
+  detector->add_option("--brute-max", detector_args->brute_max, "Brute-force baseline up to this database size")->capture_default_str();
+  detector->add_flag("--query-only", detector_args->query_only, "Only the query vs database size benchmark");
+  detector->add_option("--cache", detector_args->cache, "Features (and a vocabulary trained on them) from this cache folder (run --cache)");
   detector->callback([action, detector_args] { *action = [detector_args] { return RunDetectorBench(*detector_args); }; });
 
   AddSoakBench(root, action);

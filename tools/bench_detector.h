@@ -11,7 +11,10 @@ struct DetectorBenchArgs {
   CommonRunArguments common;  // --vocab: the vocabulary file to load (vocabulary.file is not read)
   int max_frames = 0;
   int queries = 200;
-  std::vector<int> database_sizes = {1000, 5000, 10000, 20000};
+  std::vector<int> database_sizes = {1000, 5000, 10000, 20000, 50000, 100000};
+  int brute_max = 20000;   // brute-force baseline only at database sizes up to this
+  bool query_only = false;  // only the query benchmark (no replays)
+  std::string cache;        // --cache: features (and a trained vocabulary) from `run --cache`'s folder
   // DLoopDetector's per-frame times on the same frames (CSV with orb_ms and detect_ms columns,
   // as ../shared/data/baselines has them); empty = no comparison.
   std::string dloopdetector_times;

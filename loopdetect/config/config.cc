@@ -96,7 +96,8 @@ void ParseInto(const std::string& v, int* out) {
   *out = static_cast<int>(x);
 }
 void ParseInto(const std::string& v, double* out) { *out = ParseReal(v); }
-void ParseInto(const std::string& v, bool* out) { *out = ParseBool(v); }
+// bool overloads kept so that a bool field never binds to the int ones (none is bound today).
+[[maybe_unused]] void ParseInto(const std::string& v, bool* out) { *out = ParseBool(v); }
 void ParseInto(const std::string& v, std::string* out) { *out = v; }
 void ParseInto(const std::string& v, std::uint64_t* out) {
   const long long x = ParseInteger(v);
@@ -105,7 +106,7 @@ void ParseInto(const std::string& v, std::uint64_t* out) {
 }
 std::string FormatValue(int v) { return std::to_string(v); }
 std::string FormatValue(double v) { return FormatReal(v); }
-std::string FormatValue(bool v) { return v ? "true" : "false"; }
+[[maybe_unused]] std::string FormatValue(bool v) { return v ? "true" : "false"; }
 std::string FormatValue(const std::string& v) { return v; }
 std::string FormatValue(std::uint64_t v) { return std::to_string(v); }
 

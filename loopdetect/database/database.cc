@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "loopdetect/core/binary_io.h"
 #include "loopdetect/core/file_util.h"
+#include "loopdetect/core/huge_pages.h"
 #include "loopdetect/database/inverted_scoring.h"
 #include "loopdetect/errors.h"
 
@@ -17,30 +20,47 @@ constexpr std::uint32_t kDatabaseVersion = 1;
 
 }  // namespace
 
+// Overflow postings below which the arrays are never laid out anew (a few frames' worth: tiny
+// databases rarely are), and the share of all postings above which they are.
+constexpr std::size_t kMinOverflowPostings = 4096;
+constexpr std::size_t kOverflowShareDivisor = 32;
+
 Database::Database(std::shared_ptr<const Vocabulary> vocabulary, int direct_index_levels_up)
     : vocabulary_(std::move(vocabulary)), direct_index_levels_up_(direct_index_levels_up) {
   if (!vocabulary_ || vocabulary_->empty()) throw InvalidArgumentError("Database needs a non-empty vocabulary");
   if (direct_index_levels_up < 0 || direct_index_levels_up >= vocabulary_->levels())
     throw InvalidArgumentError("direct_index_levels_up must be in 0.." + std::to_string(vocabulary_->levels() - 1) + " (got " +
                                std::to_string(direct_index_levels_up) + ")");
-  postings_.resize(vocabulary_->num_words());
+  spans_.resize(vocabulary_->num_words());
+  overflow_.resize(vocabulary_->num_words());
 }
 
-FrameId Database::Add(const BowVector& bow, const FeatureVector& direct_index) {
+FrameId Database::Add(const BowVector& bow, const FeatureVector& direct_index) { return AddFrame(bow, direct_index, true); }
+
+FrameId Database::AddFrame(const BowVector& bow, const FeatureVector& direct_index, bool relayout) {
   if (direct_index_.size() >= std::numeric_limits<FrameId>::max()) throw InvalidArgumentError("database is full");
-  const auto frame = static_cast<FrameId>(direct_index_.size());
-  std::vector<WordId> words;
-  words.reserve(bow.size());
-  for (const BowEntry& e : bow.entries) {
-    if (e.word >= postings_.size())
+  for (const BowEntry& e : bow.entries)  // checked before anything is stored: a refused frame leaves no trace
+    if (e.word >= spans_.size())
       throw InvalidArgumentError("bag of words has word " + std::to_string(e.word) + " outside the vocabulary");
-    postings_[e.word].push_back({frame, static_cast<float>(e.weight)});
-    words.push_back(e.word);
+  const auto frame = static_cast<FrameId>(direct_index_.size());
+  for (const BowEntry& e : bow.entries) {
+    WordSpan& span = spans_[e.word];
+    const auto weight = static_cast<float>(e.weight);
+    if (span.size < span.capacity) {  // a full span stays full: the word's later postings follow in overflow_
+      frames_[span.begin + span.size] = frame;
+      weights_[span.begin + span.size] = weight;
+      ++span.size;
+    } else {
+      overflow_[e.word].push_back({frame, weight});
+      ++overflow_postings_;
+    }
+    frame_words_.push_back(e.word);
   }
-  num_postings_ += words.size();
-  frame_words_.push_back(std::move(words));
+  frame_word_offsets_.push_back(frame_words_.size());
+  num_postings_ += bow.entries.size();
   direct_index_.push_back(direct_index);
   accumulated_.push_back(0.0);
+  if (relayout && overflow_postings_ > kMinOverflowPostings && overflow_postings_ * kOverflowShareDivisor > num_postings_) Relayout();
   return frame;
 }
 
@@ -51,17 +71,93 @@ FrameId Database::Add(const std::vector<Descriptor256>& descriptors) {
   return Add(bow, fv);
 }
 
+void Database::Relayout() {
+  std::vector<WordSpan> spans(spans_.size());
+  std::uint64_t total = 0;
+  for (std::size_t w = 0; w < spans.size(); ++w) {
+    const std::uint64_t count = spans_[w].size + overflow_[w].size();
+    const std::uint64_t capacity = count + count / 4 + 2;
+    if (capacity > std::numeric_limits<std::uint32_t>::max()) throw InvalidArgumentError("database: a word has too many postings");
+    spans[w].begin = total;
+    spans[w].size = static_cast<std::uint32_t>(count);
+    spans[w].capacity = static_cast<std::uint32_t>(capacity);
+    total += capacity;
+  }
+  // Filled in order, once (no zero-filling first), on huge pages where the system has them: the
+  // first-touch page faults of a few hundred MB would otherwise cost seconds on a VM.
+  std::vector<FrameId> frames;
+  std::vector<float> weights;
+  internal::ReserveHuge(&frames, total);
+  internal::ReserveHuge(&weights, total);
+  for (std::size_t w = 0; w < spans.size(); ++w) {
+    const WordSpan& from = spans_[w];
+    frames.insert(frames.end(), frames_.begin() + from.begin, frames_.begin() + from.begin + from.size);
+    weights.insert(weights.end(), weights_.begin() + from.begin, weights_.begin() + from.begin + from.size);
+    for (const Posting& p : overflow_[w]) {
+      frames.push_back(p.frame);
+      weights.push_back(p.weight);
+    }
+    std::vector<Posting>().swap(overflow_[w]);
+    frames.resize(spans[w].begin + spans[w].capacity);  // the spare room
+    weights.resize(frames.size());
+  }
+  spans_ = std::move(spans);
+  frames_ = std::move(frames);
+  weights_ = std::move(weights);
+  overflow_postings_ = 0;
+}
+
+std::size_t Database::inverted_index_bytes() const {
+  std::size_t bytes = frames_.capacity() * sizeof(FrameId) + weights_.capacity() * sizeof(float) +
+                      spans_.capacity() * sizeof(WordSpan) + overflow_.capacity() * sizeof(std::vector<Posting>) +
+                      frame_word_offsets_.capacity() * sizeof(std::uint64_t) + frame_words_.capacity() * sizeof(WordId);
+  for (const auto& o : overflow_) bytes += o.capacity() * sizeof(Posting);
+  return bytes;
+}
+
 // One pass over the touched postings into a dense per-frame array; no per-posting bookkeeping,
-// the array is scanned once afterwards (a 20k-frame scan costs less than tracking touches).
+// the array is scanned once afterwards (a 20k-frame scan costs less than tracking touches). The
+// sums add each frame's terms in the order of the query's words, as the vector-per-word layout
+// before did, so that the scores are the same bit for bit. The spans of the next words and their
+// first postings are prefetched: a query's words are scattered over the index, and a posting
+// list is short next to the latency of its first cache miss.
 template <ScoringType S>
 void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) const {
+  constexpr std::size_t kSpansAhead = 16, kPostingsAhead = 6, kAccumulatorsAhead = 8;
   double* acc = accumulated_.data();
-  for (const BowEntry& e : bow.entries) {
-    if (e.word >= postings_.size()) continue;
+  const BowEntry* entries = bow.entries.data();
+  const std::size_t n = bow.entries.size(), words = spans_.size();
+  const WordSpan* spans = spans_.data();
+  const FrameId* frames = frames_.data();
+  const float* weights = weights_.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i + kSpansAhead < n && entries[i + kSpansAhead].word < words) __builtin_prefetch(spans + entries[i + kSpansAhead].word);
+    if (i + kPostingsAhead < n && entries[i + kPostingsAhead].word < words) {
+      const std::uint64_t b = spans[entries[i + kPostingsAhead].word].begin;
+      __builtin_prefetch(frames + b);
+      __builtin_prefetch(weights + b);
+    }
+    const BowEntry& e = entries[i];
+    if (e.word >= words) continue;
     const double q = e.weight;
     if (q <= 0.0) continue;
-    for (const Posting& p : postings_[e.word]) {
-      if (p.frame > last) break;  // postings are in frame order
+    const WordSpan span = spans[e.word];
+    std::uint64_t end = span.begin + span.size;
+    // Postings are in frame order: those past `last` (the query's dislocal window, usually) are
+    // at the end, cut off before the loop so that it runs without a check.
+    const bool past_last = span.size > 0 && frames[end - 1] > last;
+    while (end > span.begin && frames[end - 1] > last) --end;
+    // The frames' accumulators are scattered over the array (a cache miss each once it outgrows
+    // the cache): prefetched a few postings ahead.
+    std::uint64_t j = span.begin;
+    for (; j + kAccumulatorsAhead < end; ++j) {
+      __builtin_prefetch(acc + frames[j + kAccumulatorsAhead], 1);
+      acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
+    }
+    for (; j < end; ++j) acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
+    if (past_last || span.size < span.capacity) continue;  // the overflow is past `last`, or empty
+    for (const Posting& p : overflow_[e.word]) {
+      if (p.frame > last) break;
       acc[p.frame] += internal::PostingTerm<S>(q, p.weight, log_eps);
     }
   }
@@ -75,22 +171,61 @@ std::vector<QueryResult> Database::Query(const BowVector& bow, int max_results, 
   internal::WithScoring(scoring, [&](auto s) { Accumulate<decltype(s)::value>(bow, last, log_eps); });
   const double kl_constant = internal::KlConstant(scoring, bow, log_eps);
   // Every term above is non-zero for positive weights, so a zero sum means "no shared word".
-  internal::BestResults best(static_cast<std::size_t>(max_results), static_cast<std::size_t>(last) + 1);
+  // The best max_results frames: a heap, worst kept on top, ordered as internal::BestResults
+  // orders (score, then lower frame first), which is a strict order, so the same frames in the
+  // same order as its. Except for KL the score never decreases with the sum, so a frame whose sum
+  // is below the worst kept one's cannot be better (equal score at best, and a higher frame id):
+  // it is skipped without computing its score, which is what most frames are once the heap is full.
+  struct Kept {
+    double score, sum;
+    FrameId frame;
+  };
+  const auto better = [](const Kept& a, const Kept& b) { return a.score > b.score || (a.score == b.score && a.frame < b.frame); };
+  const auto k = std::min(static_cast<std::size_t>(max_results), static_cast<std::size_t>(last) + 1);
+  std::vector<Kept> kept;
+  kept.reserve(k);
+  const bool monotone = scoring != ScoringType::kKL;
+  // Sum below which a frame is skipped: -inf until the heap is full (and always for KL). One
+  // branch a frame, not taken for most (`sum == 0` alone is taken at random on sparse data).
+  double skip_below = -std::numeric_limits<double>::infinity();
+  double* acc = accumulated_.data();
   for (FrameId f = 0; f <= last; ++f) {
-    const double acc = accumulated_[f];
-    if (acc == 0.0) continue;
-    accumulated_[f] = 0.0;
-    best.Offer({f, internal::ScoreOfSum(scoring, acc, kl_constant)});
+    const double sum = acc[f];
+    acc[f] = 0.0;
+    if (!((sum != 0.0) & !(sum < skip_below))) continue;
+    const Kept r{internal::ScoreOfSum(scoring, sum, kl_constant), sum, f};
+    if (kept.size() < k) {
+      kept.push_back(r);
+      std::push_heap(kept.begin(), kept.end(), better);
+    } else if (better(r, kept.front())) {
+      std::pop_heap(kept.begin(), kept.end(), better);
+      kept.back() = r;
+      std::push_heap(kept.begin(), kept.end(), better);
+    }
+    if (monotone && kept.size() == k) skip_below = kept.front().sum;
   }
-  return best.Take();
+  std::sort(kept.begin(), kept.end(), better);
+  std::vector<QueryResult> results(kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i) results[i] = {kept[i].frame, kept[i].score};
+  return results;
 }
 
 BowVector Database::bow(FrameId frame) const {
+  if (frame >= size()) throw std::out_of_range("Database::bow: frame " + std::to_string(frame) + " is not in the database");
   BowVector bow;
-  for (WordId w : frame_words_.at(frame)) {
-    const auto& list = postings_[w];
-    auto it = std::lower_bound(list.begin(), list.end(), frame, [](const Posting& p, FrameId f) { return p.frame < f; });
-    bow.entries.push_back({w, static_cast<double>(it->weight)});
+  for (std::uint64_t i = frame_word_offsets_[frame]; i < frame_word_offsets_[frame + 1]; ++i) {
+    const WordId w = frame_words_[i];
+    const WordSpan& span = spans_[w];
+    const FrameId* begin = frames_.data() + span.begin;
+    const FrameId* end = begin + span.size;
+    float weight;
+    if (span.size > 0 && end[-1] >= frame) {
+      weight = weights_[static_cast<std::size_t>(std::lower_bound(begin, end, frame) - frames_.data())];
+    } else {
+      const auto& list = overflow_[w];
+      weight = std::lower_bound(list.begin(), list.end(), frame, [](const Posting& p, FrameId f) { return p.frame < f; })->weight;
+    }
+    bow.entries.push_back({w, static_cast<double>(weight)});
   }
   return bow;
 }
@@ -153,8 +288,9 @@ Database Database::Deserialize(internal::BinaryReader* in, std::shared_ptr<const
         ok = fv.nodes[i] < num_nodes && fv.offsets[i] <= fv.offsets[i + 1] && (i == 0 || fv.nodes[i - 1] < fv.nodes[i]);
       if (!ok) in->Fail("frame " + std::to_string(f) + ": invalid direct index");
     }
-    db.Add(bow, fv);
+    db.AddFrame(bow, fv, false);
   }
+  db.Relayout();  // once, instead of the ~log(frames) times of adding the frames one by one
   return db;
 }
 
