@@ -234,8 +234,11 @@ TEST(CliCheckpoint, AFailedCheckpointSaveLeavesThePreviousCheckpointIntact) {
 TEST(CliDeterminism, LoopsCsvIsByteIdenticalAcrossRunsPipeliningAndThreadCounts) {
   test::TempDir dir;
   const Outcome a = RunCli(DemoRun(dir.file("a"), "--set run.threads=2"));
-  // b: the extraction thread at most one frame ahead (a's runs up to run.pipeline_frames ahead).
+  // b: the extraction thread at most one frame ahead (a's runs up to run.pipeline_frames ahead);
+  // d: three extraction threads finishing frames out of order.
   const Outcome b = RunCli(DemoRun(dir.file("b"), "--set run.threads=2 --set run.pipeline_frames=1"));
+  const Outcome d = RunCli(DemoRun(dir.file("d"), "--set run.extraction_threads=3 --set run.pipeline_frames=5"));
+  ASSERT_EQ(d.exit_code, 0) << d.output;
   const Outcome c = RunCli(DemoRun(dir.file("c"), "--set run.pipelined=false --set run.threads=1"));
   ASSERT_EQ(a.exit_code, 0) << a.output;
   ASSERT_EQ(b.exit_code, 0) << b.output;
@@ -245,6 +248,7 @@ TEST(CliDeterminism, LoopsCsvIsByteIdenticalAcrossRunsPipeliningAndThreadCounts)
   EXPECT_NE(loops.find(",loop,"), std::string::npos);  // there is something to agree on
   EXPECT_EQ(Slurp(dir.file("b/loops.csv")), loops);
   EXPECT_EQ(Slurp(dir.file("c/loops.csv")), loops);
+  EXPECT_EQ(Slurp(dir.file("d/loops.csv")), loops);
   // config/sample.yaml names the shipped vocabulary: none is trained or written (training's own
   // independence of the thread count is VocabularyTraining.ResultDoesNotDependOnTheThreadCount).
   EXPECT_FALSE(fs::exists(dir.file("a/vocabulary.ldv")));
@@ -316,6 +320,15 @@ TEST(CliBadImages, AnImageThatFailsDuringDetectionLeavesTheEarlierRunIntact) {
   EXPECT_EQ(o.exit_code, 1) << o.output;
   EXPECT_TRUE(Has(o, "error: " + ImagePath(root, 7) + ": ")) << o.output;
   EXPECT_TRUE(Has(o, "vocabulary: ")) << "failed before training the vocabulary: " << o.output;
+  EXPECT_TRUE(Snapshot(out) == before) << "the failed run changed " << out;
+  // Frame 9 damaged as well, three extraction threads: whichever finishes first, the error is
+  // frame 7's, the first in the detector's order.
+  test::WriteText(ImagePath(root, 9), png);
+  const Outcome threads =
+      RunCli("run --config " + config + " --set vocabulary.train_step=2 --set run.extraction_threads=3 --out " + out);
+  EXPECT_EQ(threads.exit_code, 1) << threads.output;
+  EXPECT_TRUE(Has(threads, "error: " + ImagePath(root, 7) + ": ")) << threads.output;
+  EXPECT_FALSE(Has(threads, ImagePath(root, 9))) << threads.output;
   EXPECT_TRUE(Snapshot(out) == before) << "the failed run changed " << out;
 }
 

@@ -29,10 +29,10 @@ using internal::UpperMedian;
 
 // Wall time of replaying every frame through the detector, extraction included.
 double ReplayWallMs(const RunConfig& config, const Dataset& dataset, const std::shared_ptr<const Vocabulary>& vocabulary,
-                    bool pipelined, std::size_t max_ahead, std::vector<DetectionResult>* results) {
+                    bool pipelined, std::size_t max_ahead, int workers, std::vector<DetectionResult>* results) {
   LoopDetector detector(MakeRunIndex(config, vocabulary), config.detector, config.features, dataset.intrinsics());
   const auto start = SteadyClock::now();
-  FeaturePipeline pipeline(dataset, config.features, pipelined, 0, max_ahead);
+  FeaturePipeline pipeline(dataset, config.features, pipelined, 0, max_ahead, workers);
   ProgressBar bar(pipelined ? "pipelined" : "sequential", dataset.size());
   for (std::size_t i = 0; i < dataset.size(); ++i) {
     FeaturePipeline::Item item = pipeline.Next(i);
@@ -242,12 +242,13 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   // timings of decoding + ORB alone: their mean is the baseline, which absorbs a machine whose
   // speed drifts during the run (seen here: up to 1.1x between the two).
   const double orb_wall_before_ms = ExtractionWallMs(config, dataset);
-  // The pipelined replay runs twice: with run.pipeline_frames and with the 2-frame queue of
-  // earlier versions (the baseline of the deeper queue, same run).
+  // The pipelined replay runs twice: with run.pipeline_frames and run.extraction_threads, and with
+  // the 2-frame queue and one extraction thread of earlier versions (their baseline, same run).
   std::vector<DetectionResult> sequential, pipelined, pipelined2;
-  const double sequential_ms = ReplayWallMs(config, dataset, vocabulary, false, 1, &sequential);
-  const double pipelined_ms = ReplayWallMs(config, dataset, vocabulary, true, config.pipeline_frames, &pipelined);
-  const double pipelined2_ms = ReplayWallMs(config, dataset, vocabulary, true, 2, &pipelined2);
+  const double sequential_ms = ReplayWallMs(config, dataset, vocabulary, false, 1, 1, &sequential);
+  const double pipelined_ms =
+      ReplayWallMs(config, dataset, vocabulary, true, config.pipeline_frames, config.extraction_threads, &pipelined);
+  const double pipelined2_ms = ReplayWallMs(config, dataset, vocabulary, true, 2, 1, &pipelined2);
   const double orb_wall_after_ms = ExtractionWallMs(config, dataset);
   const double orb_wall_ms = 0.5 * (orb_wall_before_ms + orb_wall_after_ms);
   const double decode_wall_ms = baseline ? DecodeWallMs(dataset) : 0.0;
@@ -294,9 +295,10 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   }(), UpperMedian(stage[3]));
   std::printf("  detector without ORB             %8.3f\n", UpperMedian(stage[4]));
   std::printf("  wall per frame, sequential       %8.3f   = %.2fx ORB alone\n", sequential_ms / dataset.size(), sequential_ms / orb_wall_ms);
-  std::printf("  wall per frame, pipelined        %8.3f   = %.2fx ORB alone  (%d-frame queue; decisions %s)\n",
-              pipelined_ms / dataset.size(), pipelined_ms / orb_wall_ms, config.pipeline_frames, identical ? "identical" : "DIFFER");
-  std::printf("  wall per frame, pipelined        %8.3f   = %.2fx ORB alone  (2-frame queue, before run.pipeline_frames)\n",
+  std::printf("  wall per frame, pipelined        %8.3f   = %.2fx ORB alone  (%d-frame queue, %d extraction threads; decisions %s)\n",
+              pipelined_ms / dataset.size(), pipelined_ms / orb_wall_ms, config.pipeline_frames, config.extraction_threads,
+              identical ? "identical" : "DIFFER");
+  std::printf("  wall per frame, pipelined        %8.3f   = %.2fx ORB alone  (2-frame queue, 1 extraction thread: before)\n",
               pipelined2_ms / dataset.size(), pipelined2_ms / orb_wall_ms);
   std::printf("  estimates from the sequential times: lockstep %.2fx, unbounded queue %.2fx ORB alone\n",
               lockstep_ms / orb_wall_ms, std::max(extraction_sum_ms, detector_sum_ms) / orb_wall_ms);

@@ -8,9 +8,16 @@
 namespace loopdetect::cli {
 
 FeaturePipeline::FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded, std::size_t first,
-                                 std::size_t max_ahead)
-    : dataset_(dataset), extractor_(options), threaded_(threaded), first_(first), max_ahead_(std::max<std::size_t>(max_ahead, 1)) {
-  if (threaded_) worker_ = std::thread([this] { Produce(); });
+                                 std::size_t max_ahead, int workers)
+    : dataset_(dataset),
+      options_(options),
+      extractor_(options),
+      threaded_(threaded),
+      max_ahead_(std::max<std::size_t>(max_ahead, 1)),
+      next_(first),
+      consumed_(first) {
+  if (!threaded_) return;
+  for (int w = 0; w < std::max(workers, 1); ++w) workers_.emplace_back([this] { Work(); });
 }
 
 FeaturePipeline::~FeaturePipeline() {
@@ -19,26 +26,27 @@ FeaturePipeline::~FeaturePipeline() {
     stop_ = true;
   }
   changed_.notify_all();
-  if (worker_.joinable()) worker_.join();
+  for (std::thread& t : workers_) t.join();
 }
 
 FeaturePipeline::Item FeaturePipeline::Next(std::size_t i) {
-  if (!threaded_) return Extract(i);
+  if (!threaded_) return Extract(extractor_, i);
   std::unique_lock<std::mutex> lock(mutex_);
-  changed_.wait(lock, [&] { return !queue_.empty() || error_; });
-  if (queue_.empty()) std::rethrow_exception(error_);
-  Item item = std::move(queue_.front());
-  queue_.pop_front();
+  changed_.wait(lock, [&] { return ready_.count(i) > 0 || errors_.count(i) > 0; });
+  if (const auto e = errors_.find(i); e != errors_.end()) std::rethrow_exception(e->second);
+  Item item = std::move(ready_.at(i));
+  ready_.erase(i);
+  consumed_ = i + 1;
   changed_.notify_all();
   return item;
 }
 
-FeaturePipeline::Item FeaturePipeline::Extract(std::size_t i) {
+FeaturePipeline::Item FeaturePipeline::Extract(const FeatureExtractor& extractor, std::size_t i) const {
   const auto start = internal::SteadyClock::now();
   Item item;
   const cv::Mat image = dataset_.LoadImage(i);
   try {
-    item.features = extractor_.Extract(image);
+    item.features = extractor.Extract(image);
   } catch (const InvalidArgumentError& e) {
     throw IoError(dataset_.frame(i).image_path + ": " + e.what());
   }
@@ -46,19 +54,24 @@ FeaturePipeline::Item FeaturePipeline::Extract(std::size_t i) {
   return item;
 }
 
-void FeaturePipeline::Produce() {
-  try {
-    for (std::size_t i = first_; i < dataset_.size(); ++i) {
-      Item item = Extract(i);
+void FeaturePipeline::Work() {
+  const FeatureExtractor extractor(options_);  // OpenCV's detectors are not shared between threads
+  for (;;) {
+    std::size_t i = 0;
+    {
       std::unique_lock<std::mutex> lock(mutex_);
-      changed_.wait(lock, [&] { return queue_.size() < max_ahead_ || stop_; });
-      if (stop_) return;
-      queue_.push_back(std::move(item));
-      changed_.notify_all();
+      changed_.wait(lock, [&] { return stop_ || next_ >= dataset_.size() || next_ < consumed_ + max_ahead_; });
+      if (stop_ || next_ >= dataset_.size()) return;
+      i = next_++;
     }
-  } catch (...) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    error_ = std::current_exception();
+    try {
+      Item item = Extract(extractor, i);
+      std::lock_guard<std::mutex> lock(mutex_);
+      ready_.emplace(i, std::move(item));
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      errors_.emplace(i, std::current_exception());
+    }
     changed_.notify_all();
   }
 }

@@ -1,46 +1,50 @@
-// Feature extraction for a replayed dataset, optionally on a second thread that runs ahead of
-// the detector (frame t+1 is extracted while frame t is queried and verified).
+// Feature extraction for a replayed dataset, optionally on worker threads that run ahead of the
+// detector (frames t+1, t+2, ... are extracted while frame t is queried and verified).
 #pragma once
 
 #include <condition_variable>
-#include <deque>
 #include <exception>
+#include <map>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include "loopdetect/dataset.h"
 #include "loopdetect/features.h"
 
 namespace loopdetect::cli {
 
-// Extracts features on a second thread, at most `max_ahead` frames ahead of the detector.
+// Extracts features on `workers` threads (each with its own extractor), at most `max_ahead`
+// frames ahead of the detector; frames are handed out in order whatever order they finish in.
 class FeaturePipeline {
  public:
   // Frames first, first + 1, ... (a resumed run starts after its checkpoint).
   FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded, std::size_t first = 0,
-                  std::size_t max_ahead = 2);
+                  std::size_t max_ahead = 2, int workers = 1);
   ~FeaturePipeline();
   struct Item {
     Features features;
     double ms = 0.0;
   };
   // Features of frame i (frames are requested in order first, first + 1, ...); rethrows the
-  // worker's error.
+  // error of extracting frame i.
   Item Next(std::size_t i);
 
  private:
-  Item Extract(std::size_t i);
-  void Produce();
+  Item Extract(const FeatureExtractor& extractor, std::size_t i) const;
+  void Work();
   const Dataset& dataset_;
-  const FeatureExtractor extractor_;
+  const FeatureExtractorOptions options_;
+  const FeatureExtractor extractor_;  // the unthreaded path's
   const bool threaded_;
-  const std::size_t first_;
   const std::size_t max_ahead_;
-  std::thread worker_;
+  std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable changed_;
-  std::deque<Item> queue_;
-  std::exception_ptr error_;
+  std::size_t next_;      // the next frame a worker takes
+  std::size_t consumed_;  // the next frame Next hands out
+  std::map<std::size_t, Item> ready_;
+  std::map<std::size_t, std::exception_ptr> errors_;
   bool stop_ = false;
 };
 

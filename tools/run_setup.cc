@@ -114,7 +114,7 @@ void DetectFrames(const RunConfig& config, const Dataset& dataset, LoopDetector&
                   const std::function<void(std::size_t)>& after_frame) {
   const std::size_t first = detector.num_frames();
   std::optional<FeaturePipeline> pipeline;
-  if (!cached) pipeline.emplace(dataset, config.features, config.pipelined, first, config.pipeline_frames);
+  if (!cached) pipeline.emplace(dataset, config.features, config.pipelined, first, config.pipeline_frames, config.extraction_threads);
   ProgressBar bar("detect", dataset.size());
   for (std::size_t i = first; i < dataset.size(); ++i) {
     FeaturePipeline::Item item;

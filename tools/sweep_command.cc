@@ -110,7 +110,7 @@ SweepSequence::SweepSequence(const RunConfig& base, const std::string& cache_dir
   if (!cache_dir.empty()) features = LoadCachedFeatures(cache_dir, feature_key, dataset_.size());
   if (!features) {
     features.emplace();
-    FeaturePipeline pipeline(dataset_, base_.features, base_.pipelined, 0, base_.pipeline_frames);
+    FeaturePipeline pipeline(dataset_, base_.features, base_.pipelined, 0, base_.pipeline_frames, base_.extraction_threads);
     ProgressBar bar("features", dataset_.size());
     for (std::size_t i = 0; i < dataset_.size(); ++i) {
       features->push_back(pipeline.Next(i).features);

@@ -338,6 +338,13 @@ std::vector<Binding> MakeBindings() {
                      c.pipeline_frames = static_cast<int>(n);
                    },
                    [](const RunConfig& c) { return std::to_string(c.pipeline_frames); }));
+  b.push_back(Bind("run.extraction_threads",
+                   [](RunConfig& c, const std::string& v) {
+                     const long long n = ParseInteger(v);
+                     if (n < 1 || n > 64) throw InvalidArgumentError("extraction_threads must be in 1..64, got " + v);
+                     c.extraction_threads = static_cast<int>(n);
+                   },
+                   [](const RunConfig& c) { return std::to_string(c.extraction_threads); }));
   // Threads for training the in-sequence vocabulary and extracting its features (0 = every
   // core). Like run.pipelined it changes how fast, never what: results do not depend on it.
   b.push_back(Bind("run.threads",
