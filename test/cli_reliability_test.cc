@@ -234,9 +234,9 @@ TEST(CliCheckpoint, AFailedCheckpointSaveLeavesThePreviousCheckpointIntact) {
 TEST(CliDeterminism, LoopsCsvIsByteIdenticalAcrossRunsPipeliningAndThreadCounts) {
   test::TempDir dir;
   const Outcome a = RunCli(DemoRun(dir.file("a"), "--set run.threads=2"));
-  // b: the extraction thread at most one frame ahead (a's runs up to run.pipeline_frames ahead);
-  // d: three extraction threads finishing frames out of order.
-  const Outcome b = RunCli(DemoRun(dir.file("b"), "--set run.threads=2 --set run.pipeline_frames=1"));
+  // a: the defaults (2 extraction threads up to run.pipeline_frames ahead); b: one extraction
+  // thread at most one frame ahead; d: three extraction threads finishing frames out of order.
+  const Outcome b = RunCli(DemoRun(dir.file("b"), "--set run.threads=2 --set run.pipeline_frames=1 --set run.extraction_threads=1"));
   const Outcome d = RunCli(DemoRun(dir.file("d"), "--set run.extraction_threads=3 --set run.pipeline_frames=5"));
   ASSERT_EQ(d.exit_code, 0) << d.output;
   const Outcome c = RunCli(DemoRun(dir.file("c"), "--set run.pipelined=false --set run.threads=1"));

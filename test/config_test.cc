@@ -28,6 +28,7 @@ TEST(Config, ValuesFromTheFileAndOverridesAreApplied) {
   EXPECT_EQ(c.detector.verification.min_inliers, 20);
   EXPECT_DOUBLE_EQ(c.ground_truth.radius_m, 4.0);  // default kept
   EXPECT_EQ(c.pipeline_frames, 256);                // default kept
+  EXPECT_EQ(c.extraction_threads, 2);
   EXPECT_EQ(LoadRunConfig(path, {"run.pipeline_frames=7"}).pipeline_frames, 7);
 }
 

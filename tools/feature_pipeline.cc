@@ -17,7 +17,9 @@ FeaturePipeline::FeaturePipeline(const Dataset& dataset, const FeatureExtractorO
       next_(first),
       consumed_(first) {
   if (!threaded_) return;
-  for (int w = 0; w < std::max(workers, 1); ++w) workers_.emplace_back([this] { Work(); });
+  // A video decodes in order (one capture, each seek costs a keyframe's decoding): one worker.
+  const int n = dataset.options().type == DatasetType::kVideo ? 1 : std::max(workers, 1);
+  for (int w = 0; w < n; ++w) workers_.emplace_back([this] { Work(); });
 }
 
 FeaturePipeline::~FeaturePipeline() {

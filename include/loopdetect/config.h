@@ -62,9 +62,9 @@ struct RunConfig {
   // in a row while the frames between loops take far less. Never changes a result.
   int pipeline_frames = 256;
   // With `pipelined`: threads extracting frames side by side (each its own extractor; frames are
-  // still handed to the detector in order). 2 on a 2-core machine lets extraction use the core
-  // the detector leaves idle between loops. Never changes a result.
-  int extraction_threads = 1;
+  // still handed to the detector in order; a video is read by one). With 2, extraction also uses
+  // the core the detector leaves idle between loops. Never changes a result.
+  int extraction_threads = 2;
 };
 
 // Reads `path` (YAML mapping of sections), then applies `overrides` ("key=value"), then checks
