@@ -64,6 +64,22 @@ struct Extents {
 
 // Draws the grid with metre ticks and the axis labels of `extents` into `img` (margins in
 // pixels) and returns the frame to draw positions in.
+TopView DrawTopViewGrid(cv::Mat& img, const Extents& extents, int left, int right, int top, int bottom);
+
+// A 1000 x 860 top view with `title`: the frame to draw in, or nullopt (and the image written to
+// `path` saying so) when there is no position.
+std::optional<TopView> BeginTopView(cv::Mat& img, const std::string& path, const std::string& title, const Extents& extents, int right) {
+  const int W = 1000, H = 860, left = 70, top = 50, bottom = 60;
+  img = cv::Mat(H, W, CV_8UC3, kWhite);
+  Text(img, title, {left, 30}, 0.65, kBlack, 2);
+  if (extents.empty()) {
+    Text(img, "no positions: nothing to draw", {left, H / 2});
+    WritePng(path, img);
+    return std::nullopt;
+  }
+  return DrawTopViewGrid(img, extents, left, right, top, bottom);
+}
+
 TopView DrawTopViewGrid(cv::Mat& img, const Extents& extents, int left, int right, int top, int bottom) {
   const int W = img.cols, H = img.rows;
   const auto& ext = extents.range;
@@ -100,14 +116,12 @@ void WriteTrajectoryPlot(const std::string& path, const std::string& title, cons
   Extents extents;
   for (const Frame& f : frames)
     if (f.has_position) extents.Grow(f.position);
-  const int W = 1000, H = 860, left = 70, right = 230, top = 50, bottom = 60;
-  cv::Mat img(H, W, CV_8UC3, kWhite);
-  Text(img, title, {left, 30}, 0.65, kBlack, 2);
-  if (extents.empty()) {
-    Text(img, "no positions: nothing to draw", {left, H / 2});
-    return WritePng(path, img);
-  }
-  const TopView P = DrawTopViewGrid(img, extents, left, right, top, bottom);
+  const int right = 230, top = 50;  // legend column, first legend row's margin
+  cv::Mat img;
+  const std::optional<TopView> view = BeginTopView(img, path, title, extents, right);
+  if (!view) return;
+  const TopView& P = *view;
+  const int W = img.cols;
   for (std::size_t i = 1; i < frames.size(); ++i)
     if (frames[i].has_position && frames[i - 1].has_position) cv::line(img, P(frames[i - 1].position), P(frames[i].position), kGrey, 2, cv::LINE_AA);
   int tp = 0, fp = 0, ignored = 0, missed = 0;
@@ -342,14 +356,12 @@ void WriteTopViewPlot(const std::string& path, const std::string& title, const s
   Extents extents;
   for (const PlotPath& p : paths)
     for (const Eigen::Vector3d& x : p.positions) extents.Grow(x);
-  const int W = 1000, H = 860, left = 70, right = 250, top = 50, bottom = 60;
-  cv::Mat img(H, W, CV_8UC3, kWhite);
-  Text(img, title, {left, 30}, 0.65, kBlack, 2);
-  if (extents.empty()) {
-    Text(img, "no positions: nothing to draw", {left, H / 2});
-    return WritePng(path, img);
-  }
-  const TopView P = DrawTopViewGrid(img, extents, left, right, top, bottom);
+  const int right = 250, top = 50;  // legend column, first legend row's margin
+  cv::Mat img;
+  const std::optional<TopView> view = BeginTopView(img, path, title, extents, right);
+  if (!view) return;
+  const TopView& P = *view;
+  const int W = img.cols;
   auto colour = [](const std::array<int, 3>& c) { return cv::Scalar(c[0], c[1], c[2]); };
   for (const PlotPath& p : paths) {
     for (std::size_t i = 1; i < p.positions.size(); ++i)
