@@ -429,6 +429,7 @@ class Detector {
     std::vector<std::string> overrides = Overrides(set);
     if (py::isinstance<py::str>(vocabulary)) overrides.insert(overrides.begin(), "vocabulary.file=" + vocabulary.cast<std::string>());
     Setup setup{config_path.empty() ? DetectorOnlyConfig(overrides) : LoadRunConfig(config_path, overrides), nullptr, std::nullopt};
+    RequireOrbFeatures(setup.config, "loopdetect.Detector");
     if (!vocabulary.is_none() && !py::isinstance<py::str>(vocabulary)) {
       setup.vocabulary = vocabulary.cast<std::shared_ptr<Vocabulary>>();
       if (setup.config.index.method == IndexMethod::kVocabularyTree)

@@ -175,17 +175,23 @@ namespace {
 
 // features.type / features.model (issue 13): parsed and kept; the detector takes orb only, so a
 // run configuration with another type is refused with the reason; an unknown type names the valid ones.
-TEST(Config, FeaturesTypeIsParsedAndTheDetectorRefusesTypesOtherThanOrb) {
+TEST(Config, FeaturesTypeIsParsedAndOtherTypesNeedTheVocabularyTree) {
   const RunConfig orb = MakeRunConfig({"dataset.root=somewhere", "features.type=ORB", "features.model=net.onnx"});
   EXPECT_EQ(orb.feature_type, "orb");
   EXPECT_EQ(GetConfigValue(orb, "features.model"), "net.onnx");
+  EXPECT_EQ(MakeRunConfig({"dataset.root=somewhere", "features.type=sift"}).feature_type, "sift");
   try {
-    MakeRunConfig({"dataset.root=somewhere", "features.type=sift"});
+    MakeRunConfig({"dataset.root=somewhere", "features.type=brisk", "index.method=hashbow"});
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("features.type: sift"), std::string::npos) << m;
-    EXPECT_NE(m.find("orb only"), std::string::npos) << m;
+    EXPECT_NE(m.find("index.method: hashbow indexes 256-bit ORB descriptors; features.type brisk needs vocabulary_tree"), std::string::npos) << m;
+  }
+  try {
+    MakeRunConfig({"dataset.root=somewhere", "features.type=onnx"});
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("features.model: features.type onnx needs the model file"), std::string::npos) << e.what();
   }
   try {
     MakeRunConfig({"dataset.root=somewhere", "features.type=surf"});

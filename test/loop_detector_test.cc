@@ -206,27 +206,27 @@ TEST(LoopDetector, CheckpointsWithImpossibleStatesAreRefused) {
     return dir.file("bad.ldck");
   };
   // header 12 + the option record r (count 8, then each key and value as 8 + length) + index
-  // description (8 + its length) + database 60 + frame count 8 + frame 40 (time, keyframe id,
-  // size, keypoints, descriptors) + its odometry 57 (flag, quaternion, centre) + previous bag 16
-  // = 193 + d + r: the window.
+  // description (8 + its length) + database 60 + frame count 8 + frame 48 (time, keyframe id,
+  // size, keypoints, descriptor kind and width, descriptors) + its odometry 57 (flag, quaternion, centre) + previous bag 16
+  // = 201 + d + r: the window.
   std::size_t r = 8;
   for (const auto& [key, value] : internal::RecordOptions(options, {}, std::nullopt)) r += 16 + key.size() + value.size();
   const std::size_t d = 8 + VocabularyTreeIndex(vocabulary, 1).Description().size() + r + 1;  // + the features flag
   const std::int32_t huge = 0x7fffffff;
-  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(193 + d, &huge, 4), vocabulary, options); },
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(201 + d, &huge, 4), vocabulary, options); },
                                             {"invalid temporal window state"}));
-  // An odometry quaternion that is not a rotation (the frame's odometry starts at 12+60+8+40 = 120 + d).
+  // An odometry quaternion that is not a rotation (the frame's odometry starts at 12+60+8+48 = 128 + d).
   const double two = 2.0;
-  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(121 + d, &two, 8), vocabulary, options); },
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(129 + d, &two, 8), vocabulary, options); },
                                             {"frame 0: invalid odometry pose"}));
-  // + window 16 + result count 8 = 217 + d: the first result (status 4, query 4, query id 8,
+  // + window 16 + result count 8 = 225 + d: the first result (status 4, query 4, query id 8,
   // time 8, match 8, match id 8).
   const std::int32_t loop = 0;
   const std::int64_t match = 5;
   std::string s = good;
-  std::memcpy(s.data() + 217 + d, &loop, 4);
-  std::memcpy(s.data() + 241 + d, &match, 8);
-  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(0, s.data(), 257 + d), vocabulary, options); },
+  std::memcpy(s.data() + 225 + d, &loop, 4);
+  std::memcpy(s.data() + 249 + d, &match, 8);
+  EXPECT_TRUE(test::ThrowsWith<FormatError>([&] { LoopDetector::Load(patched(0, s.data(), 265 + d), vocabulary, options); },
                                             {"result of frame 0: frame numbers out of range"}));
   EXPECT_EQ(LoopDetector::Load(patched(0, good.data(), 8), vocabulary, options).num_frames(), 1u);  // the layout is right
 }

@@ -172,6 +172,7 @@ int RunDetectorBench(const DetectorBenchArgs& args) {
   AppendDatasetOverrides(args.common, &overrides);
   if (args.max_frames > 0) overrides.push_back("dataset.max_frames=" + std::to_string(args.max_frames));
   const RunConfig config = LoadRunConfig(args.common.config, overrides);
+  RequireOrbFeatures(config, "loopdetect bench detector");
   const Dataset dataset = Dataset::Open(config.dataset);
   std::optional<BaselineFrameTimes> baseline;
   if (!args.dloopdetector_times.empty()) {

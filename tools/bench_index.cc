@@ -64,6 +64,7 @@ int RunIndexBench(const IndexBenchArgs& args) {
   AppendDatasetOverrides(args.common, &overrides);
   if (args.max_frames > 0) overrides.push_back("dataset.max_frames=" + std::to_string(args.max_frames));
   RunConfig config = LoadRunConfig(args.common.config, overrides);
+  RequireOrbFeatures(config, "loopdetect bench index");
   std::vector<IndexMethod> methods;
   for (const std::string& m : args.methods) methods.push_back(ParseIndexMethod(m));
   const bool tree = std::find(methods.begin(), methods.end(), IndexMethod::kVocabularyTree) != methods.end();

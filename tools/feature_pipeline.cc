@@ -7,7 +7,26 @@
 
 namespace loopdetect::cli {
 
-FeaturePipeline::FeaturePipeline(const Dataset& dataset, const FeatureExtractorOptions& options, bool threaded, std::size_t first,
+ExtractionOptions RunExtraction(const RunConfig& config) {
+  ExtractionOptions o(config.features);
+  if (config.feature_type != "orb") o.other = ConfigDescriptorOptions(config);
+  return o;
+}
+
+FrameExtractor::FrameExtractor(const ExtractionOptions& options) {
+  if (options.other) {
+    other_.emplace(*options.other);
+  } else {
+    orb_.emplace(options.orb);
+  }
+}
+
+Features FrameExtractor::Extract(const cv::Mat& image) const {
+  if (orb_) return orb_->Extract(image);
+  return ToFeatures(other_->Extract(image));
+}
+
+FeaturePipeline::FeaturePipeline(const Dataset& dataset, const ExtractionOptions& options, bool threaded, std::size_t first,
                                  std::size_t max_ahead, int workers)
     : dataset_(dataset),
       options_(options),
@@ -43,7 +62,7 @@ FeaturePipeline::Item FeaturePipeline::Next(std::size_t i) {
   return item;
 }
 
-FeaturePipeline::Item FeaturePipeline::Extract(const FeatureExtractor& extractor, std::size_t i) const {
+FeaturePipeline::Item FeaturePipeline::Extract(const FrameExtractor& extractor, std::size_t i) const {
   const auto start = internal::SteadyClock::now();
   Item item;
   const cv::Mat image = dataset_.LoadImage(i);
@@ -57,7 +76,7 @@ FeaturePipeline::Item FeaturePipeline::Extract(const FeatureExtractor& extractor
 }
 
 void FeaturePipeline::Work() {
-  const FeatureExtractor extractor(options_);  // OpenCV's detectors are not shared between threads
+  const FrameExtractor extractor(options_);  // OpenCV's detectors are not shared between threads
   for (;;) {
     std::size_t i = 0;
     {

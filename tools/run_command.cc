@@ -21,6 +21,7 @@
 #include "tools/commands.h"
 #include "tools/common_run_options.h"
 #include "tools/feature_cache.h"
+#include "tools/feature_pipeline.h"
 #include "tools/report.h"
 #include "tools/run_command.h"
 #include "tools/run_outputs.h"
@@ -118,48 +119,70 @@ RunResult RunSequence(const RunRequest& args, std::ostream* summary) {
   if (dataset.size() == 0) throw IoError(config.dataset.root + ": the dataset has no frames");
   std::cerr << "dataset: " << dataset.size() << " frames from " << config.dataset.root << "\n";
 
+  const bool orb = config.feature_type == "orb";
   std::string feature_key;
   std::optional<std::vector<Features>> cached;
-  if (!args.cache.empty()) {
+  if (!args.cache.empty() && !orb) {
+    std::cerr << "warning: the feature cache holds ORB features: --cache is not used for features.type " << config.feature_type << "\n";
+  } else if (!args.cache.empty()) {
     feature_key = FeatureCacheKey(dataset, config.features);
     cached = LoadCachedFeatures(args.cache, feature_key, dataset.size());
     std::cerr << "features: " << (cached ? "from the cache" : "not cached yet") << " (key " << feature_key << ")\n";
   }
+  const std::string cache_dir = orb ? args.cache : std::string();
   std::shared_ptr<const Vocabulary> vocabulary;
-  const std::string trained = args.out + "/vocabulary.ldv";
+  std::shared_ptr<const DescriptorVocabulary> descriptor_vocabulary;  // features.type other than orb
+  const std::string trained = args.out + (orb ? "/vocabulary.ldv" : "/vocabulary.ldkv");
   bool vocabulary_saved = true;
   if (args.resume && config.index.method == IndexMethod::kVocabularyTree && config.vocabulary.file.empty() &&
       std::filesystem::exists(trained)) {
     // The interrupted run trained it (the checkpoint refuses any other vocabulary).
     std::cerr << "vocabulary: " << trained << ", trained by the interrupted run\n";
-    vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(trained));
-  } else {
-    vocabulary = RunVocabulary(config, dataset, args.cache, feature_key, cached ? &*cached : nullptr);
+    if (orb) {
+      vocabulary = std::make_shared<Vocabulary>(Vocabulary::Load(trained));
+    } else {
+      descriptor_vocabulary = std::make_shared<DescriptorVocabulary>(DescriptorVocabulary::Load(trained));
+    }
+  } else if (orb) {
+    vocabulary = RunVocabulary(config, dataset, cache_dir, feature_key, cached ? &*cached : nullptr);
     vocabulary_saved = false;
+  } else {
+    descriptor_vocabulary = RunDescriptorVocabulary(config, dataset);
+    vocabulary_saved = !config.vocabulary.file.empty();
   }
   // With the first checkpoint (--resume needs it) or the results, not before.
   auto save_vocabulary = [&] {
-    if (!vocabulary_saved) SaveTrainedVocabulary(config, vocabulary, args.out);
+    if (!vocabulary_saved) {
+      if (orb) {
+        SaveTrainedVocabulary(config, vocabulary, args.out);
+      } else {
+        descriptor_vocabulary->Save(trained);
+        std::cerr << "vocabulary: saved to " << trained << "\n";
+      }
+    }
     vocabulary_saved = true;
+  };
+  auto make_index = [&] {
+    return orb ? MakeRunIndex(config, vocabulary)
+               : MakeConfigDescriptorIndex(config, descriptor_vocabulary, config.vocabulary.file.empty() ? trained : config.vocabulary.file);
   };
 
   std::optional<LoopDetector> detector;
   if (args.resume) {
     // A compact checkpoint has no features: the cache's, or extracted again from the images
     // (deterministic; Load checks each frame against the saved hash).
-    const FeatureExtractor extractor(config.features);
+    const FrameExtractor extractor(RunExtraction(config));
     const FeatureSource features = [&](FrameId f) {
       return cached ? (*cached)[f] : extractor.Extract(dataset.LoadImage(f));
     };
     const auto start = std::chrono::steady_clock::now();
-    detector.emplace(LoopDetector::Load(checkpoint, MakeRunIndex(config, vocabulary), config.detector, config.features,
-                                        dataset.intrinsics(), features));
+    detector.emplace(LoopDetector::Load(checkpoint, make_index(), config.detector, config.features, dataset.intrinsics(), features));
     std::cerr << "resume: checkpoint loaded in " << internal::SecondsSince(start) << " s\n";
     CheckCheckpointMatchesDataset(checkpoint, *detector, dataset);
     std::cerr << "resume: " << detector->num_frames() << " frames from " << checkpoint << ", continuing at frame "
               << detector->num_frames() << " of " << dataset.size() << "\n";
   } else {
-    detector.emplace(MakeRunIndex(config, vocabulary), config.detector, config.features, dataset.intrinsics());
+    detector.emplace(make_index(), config.detector, config.features, dataset.intrinsics());
   }
   const std::size_t first = detector->num_frames();
   std::vector<DetectionResult> results;
@@ -167,7 +190,7 @@ RunResult RunSequence(const RunRequest& args, std::ostream* summary) {
   for (std::size_t i = 0; i < first; ++i) results.push_back(detector->result(static_cast<FrameId>(i)));
   {
     std::vector<Features> to_cache;
-    const bool keep = !args.cache.empty() && !cached && first == 0;
+    const bool keep = !cache_dir.empty() && !cached && first == 0;
     DetectFrames(config, dataset, *detector, cached ? &*cached : nullptr, keep ? &to_cache : nullptr, &results,
                  [&](std::size_t i) {
                    if (args.checkpoint_every > 0 && (i + 1) % static_cast<std::size_t>(args.checkpoint_every) == 0 &&

@@ -59,6 +59,46 @@ std::shared_ptr<const Vocabulary> TrainOnSequence(const RunConfig& config, const
 
 }  // namespace
 
+std::shared_ptr<const DescriptorVocabulary> RunDescriptorVocabulary(const RunConfig& config, const Dataset& dataset) {
+  if (!config.vocabulary.file.empty()) {
+    auto vocabulary = std::make_shared<DescriptorVocabulary>(DescriptorVocabulary::Load(config.vocabulary.file));
+    std::cerr << "vocabulary: " << vocabulary->Description() << " from " << config.vocabulary.file << "\n";
+    return vocabulary;
+  }
+  std::vector<std::size_t> frames;
+  for (std::size_t i = 0; i < dataset.size(); i += static_cast<std::size_t>(config.vocabulary.train_step)) frames.push_back(i);
+  std::cerr << "no vocabulary file given: training a k=" << config.vocabulary.train.branching << " L=" << config.vocabulary.train.levels
+            << " " << config.feature_type << " vocabulary on " << frames.size() << " frames of the sequence itself (every "
+            << config.vocabulary.train_step << ")\n";
+  std::vector<DescriptorSet> sets(frames.size());
+  ProgressBar bar("vocab features", frames.size());
+  std::atomic<std::size_t> done{0};
+  const DescriptorExtractorOptions options = ConfigDescriptorOptions(config);
+  // ONNX networks run their own threads in OpenCV's DNN: one extractor then.
+  const int threads = options.type == FeatureType::kOnnx ? 1 : internal::ResolveThreads(config.vocabulary.train.num_threads);
+  internal::ParallelForChunks(frames.size(), threads, 4, [&](std::size_t begin, std::size_t end) {
+    const DescriptorExtractor extractor(options);
+    for (std::size_t i = begin; i < end; ++i) {
+      sets[i] = extractor.Extract(dataset.LoadImage(frames[i]));
+      bar.Update(++done);
+    }
+  });
+  bar.Finish();
+  std::size_t total = 0;
+  for (const DescriptorSet& d : sets) total += d.size();
+  if (total == 0) throw Error("cannot train a vocabulary on " + config.dataset.root + ": its frames have no features (blank images?)");
+  DescriptorVocabularyOptions train;
+  train.branching = config.vocabulary.train.branching;
+  train.levels = config.vocabulary.train.levels;
+  train.seed = config.vocabulary.train.seed;
+  train.max_iterations = config.vocabulary.train.max_iterations;
+  train.weighting = config.vocabulary.train.weighting;
+  train.scoring = config.vocabulary.train.scoring;
+  auto vocabulary = std::make_shared<DescriptorVocabulary>(DescriptorVocabulary::Train(sets, train));
+  std::cerr << "vocabulary: " << vocabulary->Description() << "\n";
+  return vocabulary;
+}
+
 void PrepareOutputFolder(const std::string& out) {
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
@@ -114,7 +154,7 @@ void DetectFrames(const RunConfig& config, const Dataset& dataset, LoopDetector&
                   const std::function<void(std::size_t)>& after_frame) {
   const std::size_t first = detector.num_frames();
   std::optional<FeaturePipeline> pipeline;
-  if (!cached) pipeline.emplace(dataset, config.features, config.pipelined, first, config.pipeline_frames, config.extraction_threads);
+  if (!cached) pipeline.emplace(dataset, RunExtraction(config), config.pipelined, first, config.pipeline_frames, config.extraction_threads);
   ProgressBar bar("detect", dataset.size());
   for (std::size_t i = first; i < dataset.size(); ++i) {
     FeaturePipeline::Item item;
@@ -134,6 +174,7 @@ void DetectFrames(const RunConfig& config, const Dataset& dataset, LoopDetector&
 
 std::vector<DetectionResult> DetectSequence(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
                                             const std::string& out_dir) {
+  RequireOrbFeatures(config, "this command");
   std::string feature_key;
   std::optional<std::vector<Features>> cached;
   if (!cache_dir.empty()) {

@@ -9,6 +9,7 @@
 
 #include "loopdetect/config.h"
 #include "loopdetect/dataset.h"
+#include "loopdetect/descriptor_vocabulary.h"
 #include "loopdetect/features.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/vocabulary.h"
@@ -26,6 +27,10 @@ void PrepareOutputFolder(const std::string& out);
 std::shared_ptr<const Vocabulary> RunVocabulary(const RunConfig& config, const Dataset& dataset, const std::string& cache_dir,
                                                 const std::string& feature_key, const std::vector<Features>* cached);
 
+// The vocabulary for features.type other than orb: vocabulary.file (LDKV, see `vocab train
+// --type`) or one trained on every train_step-th frame of the sequence with vocabulary.k, levels,
+// seed, max_iterations, weighting and scoring (DescriptorVocabulary, Lloyd's k-means).
+std::shared_ptr<const DescriptorVocabulary> RunDescriptorVocabulary(const RunConfig& config, const Dataset& dataset);
 // CheckDirectIndexLevel, LoadConfigVocabulary and MakeConfigIndex (the file-only part) are in the
 // library's config module (loopdetect/config.h): the Python module builds its detector with them.
 

@@ -227,6 +227,7 @@ SweepResult RunSweepJob(const SweepRequest& args, std::ostream* out) {
   for (const std::string& text : args.params) params.push_back(ParseSweepParam(text));
   if (params.empty()) throw InvalidArgumentError("sweep needs at least one --param");
   const RunConfig base = LoadRunConfig(args.config, args.overrides);
+  RequireOrbFeatures(base, "loopdetect sweep");
   result.grid = SweepGrid(params);
   const auto& grid = result.grid;
   // Every setting is checked before any work starts.

@@ -10,6 +10,8 @@
 
 #include "loopdetect/dataset.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/descriptor_set.h"
+#include "loopdetect/descriptor_vocabulary.h"
 #include "loopdetect/features.h"
 #include "loopdetect/ground_truth.h"
 #include "loopdetect/loop_detector.h"
@@ -102,6 +104,21 @@ std::shared_ptr<const Vocabulary> LoadConfigVocabulary(const RunConfig& config);
 // A new, empty index of config.index (the vocabulary tree on `vocabulary`, direct index at
 // detector.direct_index_levels_up).
 std::unique_ptr<PlaceIndex> MakeConfigIndex(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary);
+
+// --- features other than ORB (features.type brisk, akaze, sift, onnx) -----------------------
+
+// The DescriptorExtractor options of features.type / features.model with features.num_features
+// and the CLAHE keys (the ORB-only keys do not apply).
+DescriptorExtractorOptions ConfigDescriptorOptions(const RunConfig& config);
+// InvalidArgumentError "<what>: features.type <type> ..." unless features.type is orb: for the
+// commands that run the ORB path only.
+void RequireOrbFeatures(const RunConfig& config, const std::string& what);
+// The vocabulary tree over features.type's descriptors: `vocabulary` must be of that kind (for
+// onnx, learned floats; their width is checked at the first frame) and index.method
+// vocabulary_tree; ConfigError naming `vocabulary_name` otherwise, or when the tree has no level
+// detector.direct_index_levels_up above its leaves.
+std::unique_ptr<PlaceIndex> MakeConfigDescriptorIndex(const RunConfig& config, const std::shared_ptr<const DescriptorVocabulary>& vocabulary,
+                                                      const std::string& vocabulary_name);
 
 // A new detector of `config` (index, detector and feature options) on `vocabulary` (see
 // LoadConfigVocabulary) with the camera's intrinsics (geometric verification estimates the pose

@@ -14,20 +14,6 @@
 
 namespace loopdetect {
 
-// What a descriptor row is. Binary kinds compare by Hamming distance, float kinds by L2.
-enum class DescriptorKind : std::uint32_t {
-  kOrb = 0,      // 256 bits (32 bytes)
-  kBrisk = 1,    // 512 bits (64 bytes)
-  kAkaze = 2,    // MLDB, 486 bits stored in 61 bytes (the last 2 bits of byte 60 are zero)
-  kSift = 3,     // 128 floats
-  kLearned = 4,  // N floats, L2-normalised (the network's descriptor dimension)
-};
-
-bool IsBinary(DescriptorKind kind);
-std::string ToString(DescriptorKind kind);  // "orb", "brisk", "akaze", "sift", "learned"
-// "brisk (512-bit binary)", "sift (128 float)": the kind with its width, for messages.
-std::string DescribeKind(DescriptorKind kind, int width);
-
 // Rows x width descriptors stored flat, plus the keypoint of each row.
 struct DescriptorSet {
   DescriptorKind kind = DescriptorKind::kOrb;
@@ -47,6 +33,12 @@ struct DescriptorSet {
   const std::uint8_t* binary_row(std::size_t i) const { return bytes.data() + i * static_cast<std::size_t>(row_bytes()); }
   const float* float_row(std::size_t i) const { return floats.data() + i * static_cast<std::size_t>(width); }
 };
+
+// The detector's Features of a set and back: ORB rows become Descriptor256 values, other kinds
+// keep their flat rows. ToFeatures throws InvalidArgumentError when the rows and keypoints differ
+// in number or an ORB set is not 256 bits wide.
+Features ToFeatures(DescriptorSet set);
+DescriptorSet ToDescriptorSet(const Features& features);
 
 enum class FeatureType { kOrb, kBrisk, kAkaze, kSift, kOnnx };
 std::string ToString(FeatureType type);  // "orb", "brisk", "akaze", "sift", "onnx"

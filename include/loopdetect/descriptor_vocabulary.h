@@ -15,6 +15,9 @@
 #include "loopdetect/scoring.h"
 
 namespace loopdetect {
+namespace internal {
+class BinaryWriter;
+}  // namespace internal
 
 struct DescriptorVocabularyOptions {
   // Children per node (>= 2) and levels below the root (>= 1): up to branching^levels words.
@@ -56,6 +59,12 @@ class DescriptorVocabulary {
   // weight 0 dropped, then normalised as the scoring requires. InvalidArgumentError naming both
   // kinds when the set's kind or width is not the vocabulary's.
   BowVector Transform(const DescriptorSet& descriptors) const;
+  // The bag of words of a frame's features (as above) and its direct index for verification: each
+  // row under its node `levels_up` levels above the words (the node at depth levels() - levels_up
+  // on the row's path, or its leaf when that is shallower; 0 = the words), as Vocabulary's
+  // Transform does for ORB; a row whose word weighs 0 is in neither. InvalidArgumentError for
+  // another kind or levels_up outside 0 .. levels() - 1.
+  void Transform(const Features& features, int levels_up, BowVector* bow, FeatureVector* direct_index) const;
 
   DescriptorKind kind() const { return kind_; }
   int width() const { return width_; }
@@ -78,6 +87,8 @@ class DescriptorVocabulary {
   // the file for a bad magic, version, size or checksum.
   void Save(const std::string& path) const;
   static DescriptorVocabulary Load(const std::string& path);
+  // The file's checksum (of everything before it): what saved detectors record of the vocabulary.
+  std::uint64_t checksum() const;
 
   // Throws InvalidArgumentError naming both kinds unless `kind` / `width` are the vocabulary's.
   void CheckKind(DescriptorKind kind, int width) const;
@@ -98,8 +109,13 @@ class DescriptorVocabulary {
   std::vector<std::uint8_t> bytes_;        // per node, its binary centre (root: zeros)
   std::vector<float> floats_;              // per node, its float centre (root: zeros)
   std::vector<double> idf_;                // per word
+  // Greedy descent to a word; the node at depth target_depth on the way (if reached) goes to
+  // *node_at_depth.
   template <typename Row, typename Distance>
-  WordId Descend(Row row, Distance distance) const;
+  WordId Descend(Row row, Distance distance, int target_depth, NodeId* node_at_depth) const;
+  void Serialize(internal::BinaryWriter* out) const;
+  template <typename BinaryRow, typename FloatRow>
+  void TransformRows(std::size_t rows, BinaryRow binary_row, FloatRow float_row, int levels_up, BowVector* bow, FeatureVector* direct_index) const;
   friend class DescriptorVocabularyTrainer;
 };
 
@@ -113,9 +129,14 @@ class DescriptorDatabase {
   // best first, ties: lower frame id first.
   std::vector<QueryResult> Query(const BowVector& bow, int max_results, std::int64_t max_frame) const;
   std::size_t size() const { return frames_.size(); }
+  const BowVector& bow(FrameId frame) const { return frames_[frame]; }
+  ScoringType scoring() const { return scoring_; }
+  // Entries of the inverted index (one per word of each frame).
+  std::size_t num_postings() const { return num_postings_; }
 
  private:
   ScoringType scoring_;
+  std::size_t num_postings_ = 0;
   std::vector<std::vector<FrameId>> postings_;  // per word, frames ascending
   std::vector<BowVector> frames_;
 };

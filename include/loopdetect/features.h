@@ -21,15 +21,45 @@ struct Keypoint {
   int octave = 0;        // pyramid level the keypoint was detected at (0 = full size)
 };
 
-// Keypoints and descriptors of one image; keypoints[i] is described by descriptors[i].
+// What a descriptor row is. Binary kinds compare by Hamming distance, float kinds by L2.
+enum class DescriptorKind : std::uint32_t {
+  kOrb = 0,      // 256 bits (32 bytes)
+  kBrisk = 1,    // 512 bits (64 bytes)
+  kAkaze = 2,    // MLDB, 486 bits stored in 61 bytes (the last 2 bits of byte 60 are zero)
+  kSift = 3,     // 128 floats
+  kLearned = 4,  // N floats, L2-normalised (the network's descriptor dimension)
+};
+
+bool IsBinary(DescriptorKind kind);
+std::string ToString(DescriptorKind kind);  // "orb", "brisk", "akaze", "sift", "learned"
+// "brisk (512-bit binary)", "sift (128 float)": the kind with its width, for messages.
+std::string DescribeKind(DescriptorKind kind, int width);
+
+// Keypoints and descriptors of one image; keypoints[i] is described by row i. ORB rows are
+// `descriptors` (the fixed-size 256-bit fast path); any other kind (BRISK, AKAZE, SIFT, learned)
+// is stored flat in `binary` (ceil(width / 8) bytes a row) or `floats` (width a row), with
+// `descriptors` empty. The detector and verification take either; each index takes what its
+// method can (the vocabulary tree every kind, HashBoW and HBST 256-bit ORB only).
 struct Features {
   std::vector<Keypoint> keypoints;
   std::vector<Descriptor256> descriptors;
+  DescriptorKind kind = DescriptorKind::kOrb;
+  int width = 256;  // bits per row (binary kinds) or floats per row (float kinds)
+  std::vector<std::uint8_t> binary;
+  std::vector<float> floats;
   int image_width = 0;   // pixels
   int image_height = 0;  // pixels
 
-  std::size_t size() const { return descriptors.size(); }
-  bool empty() const { return descriptors.empty(); }
+  bool orb() const { return kind == DescriptorKind::kOrb; }
+  int row_bytes() const { return (width + 7) / 8; }
+  std::size_t size() const {
+    if (orb()) return descriptors.size();
+    if (width <= 0) return 0;
+    return IsBinary(kind) ? binary.size() / static_cast<std::size_t>(row_bytes()) : floats.size() / static_cast<std::size_t>(width);
+  }
+  bool empty() const { return size() == 0; }
+  const std::uint8_t* binary_row(std::size_t i) const { return binary.data() + i * static_cast<std::size_t>(row_bytes()); }
+  const float* float_row(std::size_t i) const { return floats.data() + i * static_cast<std::size_t>(width); }
 };
 
 enum class OrbScore { kHarris, kFast };

@@ -35,10 +35,12 @@ MatchingMethod ParseMatchingMethod(const std::string& name);
 
 struct GeometricVerificationOptions {
   MatchingMethod method = MatchingMethod::kDirectIndex;
-  // Matches farther than this are rejected, bits (0..256).
+  // Matches farther than this are rejected, bits of a 256-bit ORB descriptor (0..256); other
+  // binary widths scale it (BRISK 512 bits: twice as many), float descriptors have no bound and
+  // rely on the ratio test.
   int max_hamming = 50;
-  // Lowe ratio test: a match is kept when best <= ratio * second best (Hamming distances of the
-  // two nearest candidates), in (0, 1]. 0.6 is DLoopDetector's default. A query feature with a
+  // Lowe ratio test: a match is kept when best <= ratio * second best (Hamming or L2 distances of
+  // the two nearest candidates), in (0, 1]. 0.6 is DLoopDetector's default. A query feature with a
   // single candidate has no second best and passes (DLoopDetector does the same); one whose two
   // best candidates are both at distance 0 is ambiguous and rejected.
   double ratio = 0.6;
@@ -96,10 +98,11 @@ struct GeometricVerificationOptions {
 struct FeatureMatch {
   int query_index = -1;
   int match_index = -1;
-  int hamming = 0;  // bits
+  int hamming = 0;  // bits (binary descriptors; 0 for float ones)
+  float l2 = 0.f;   // L2 distance (float descriptors; 0 for binary ones)
 
   friend bool operator==(const FeatureMatch& a, const FeatureMatch& b) {
-    return a.query_index == b.query_index && a.match_index == b.match_index && a.hamming == b.hamming;
+    return a.query_index == b.query_index && a.match_index == b.match_index && a.hamming == b.hamming && a.l2 == b.l2;
   }
 };
 

@@ -13,6 +13,7 @@
 #include "loopdetect/bow_vector.h"
 #include "loopdetect/database.h"
 #include "loopdetect/descriptor.h"
+#include "loopdetect/features.h"
 
 namespace loopdetect {
 namespace internal {
@@ -51,6 +52,10 @@ class PlaceIndex {
   // The frame's representation against the index as it is now. Const: safe concurrently with
   // other const calls, not with Add.
   virtual IndexedFrame Describe(const std::vector<Descriptor256>& descriptors) const = 0;
+  // The same for a frame's features of any kind: ORB features go to Describe; a method that
+  // takes other kinds overrides this. InvalidArgumentError naming the method and the kind it got
+  // otherwise.
+  virtual IndexedFrame DescribeFeatures(const Features& features) const;
   // The `max_results` added frames with id <= `max_frame` that score above 0 against `query`, best
   // score first (ties: lower frame id first); scores on the method's scale, 1 = identical.
   // Not safe concurrently with Add or another Query (it may reuse scratch buffers).

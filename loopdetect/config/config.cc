@@ -516,9 +516,10 @@ void AddRangeProblems(const RunConfig& config, std::vector<std::string>* out) {
   }, &problems);
   AddCheckProblems("odometry", [&] { config.dataset.odometry_simulation.Check(); }, &problems);
   AddCheckProblems("features", [&] { config.features.Check(); }, &problems);
-  if (config.feature_type != "orb")
-    problems.push_back("features.type: " + config.feature_type +
-                       ": the detector (loopdetect run) extracts orb only today; brisk, akaze, sift and onnx run in `loopdetect benchmark`");
+  if (config.feature_type == "onnx" && config.feature_model.empty()) problems.push_back("features.model: features.type onnx needs the model file");
+  if (config.feature_type != "orb" && config.index.method != IndexMethod::kVocabularyTree)
+    problems.push_back("index.method: " + ToString(config.index.method) + " indexes 256-bit ORB descriptors; features.type " +
+                       config.feature_type + " needs vocabulary_tree");
   AddCheckProblems("vocabulary", [&] { config.vocabulary.train.Check(); }, &problems);
   AddCheckProblems("index", [&] { config.index.Check(); }, &problems);
   if (config.vocabulary.train_step < 1) problems.push_back("vocabulary: train_step must be >= 1");

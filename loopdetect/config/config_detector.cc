@@ -1,6 +1,9 @@
 // The detector of a RunConfig: what `loopdetect run` and the Python module both start from.
 #include "loopdetect/config.h"
 
+#include "loopdetect/errors.h"
+#include "loopdetect/vocabulary_tree_index.h"
+
 namespace loopdetect {
 
 void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name) {
@@ -29,6 +32,43 @@ std::unique_ptr<PlaceIndex> MakeConfigIndex(const RunConfig& config, const std::
 LoopDetector MakeConfigDetector(const RunConfig& config, const std::shared_ptr<const Vocabulary>& vocabulary,
                                 std::optional<CameraIntrinsics> intrinsics) {
   return LoopDetector(MakeConfigIndex(config, vocabulary), config.detector, config.features, intrinsics);
+}
+
+DescriptorExtractorOptions ConfigDescriptorOptions(const RunConfig& config) {
+  DescriptorExtractorOptions o;
+  o.type = ParseFeatureType(config.feature_type);
+  o.num_features = config.features.num_features;
+  o.clahe = config.features.clahe;
+  o.clahe_clip_limit = config.features.clahe_clip_limit;
+  o.clahe_tiles = config.features.clahe_tiles;
+  o.orb = config.features;
+  o.model = config.feature_model;
+  return o;
+}
+
+void RequireOrbFeatures(const RunConfig& config, const std::string& what) {
+  if (config.feature_type != "orb")
+    throw InvalidArgumentError(what + ": features.type " + config.feature_type +
+                               " is not supported here (it runs the 256-bit ORB path only; `loopdetect run` and `loopdetect benchmark` take every type)");
+}
+
+std::unique_ptr<PlaceIndex> MakeConfigDescriptorIndex(const RunConfig& config, const std::shared_ptr<const DescriptorVocabulary>& vocabulary,
+                                                      const std::string& vocabulary_name) {
+  if (config.index.method != IndexMethod::kVocabularyTree)
+    throw ConfigError(vocabulary_name, {"index.method: " + ToString(config.index.method) + " indexes 256-bit ORB descriptors; features.type " +
+                                            config.feature_type + " needs vocabulary_tree"});
+  const FeatureType type = ParseFeatureType(config.feature_type);
+  const DescriptorKind expected = type == FeatureType::kBrisk ? DescriptorKind::kBrisk
+                                  : type == FeatureType::kAkaze ? DescriptorKind::kAkaze
+                                  : type == FeatureType::kSift  ? DescriptorKind::kSift
+                                                                : DescriptorKind::kLearned;
+  if (vocabulary->kind() != expected)
+    throw ConfigError(vocabulary_name, {"features.type: the vocabulary is for " + DescribeKind(vocabulary->kind(), vocabulary->width()) +
+                                            " descriptors, but " + config.feature_type + " gives " + ToString(expected) + " descriptors"});
+  if (config.detector.direct_index_levels_up >= vocabulary->levels())
+    throw ConfigError(vocabulary_name, {"detector.direct_index_levels_up: " + std::to_string(config.detector.direct_index_levels_up) +
+                                            " levels up does not fit this vocabulary of " + std::to_string(vocabulary->levels()) + " levels"});
+  return std::make_unique<DescriptorTreeIndex>(vocabulary, config.detector.direct_index_levels_up);
 }
 
 }  // namespace loopdetect

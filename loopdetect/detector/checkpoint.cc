@@ -22,7 +22,8 @@ const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
 // 4: any place index, led by its description; neighbour_inlier_ratio gone with its option;
 // 5: the options that made it, keyframe ids, DetectionResult::query_id / match_id, features
 //    optional (a flag; without them each frame has its feature count and hash)
-constexpr std::uint32_t kCheckpointVersion = 5;
+// 6: each frame's descriptor kind and width, then its ORB, binary or float rows
+constexpr std::uint32_t kCheckpointVersion = 6;
 
 static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
 static_assert(std::is_trivially_copyable<FeatureMatch>::value, "matches are written raw");
@@ -176,7 +177,11 @@ internal::OptionRecord ReadOptionRecord(internal::BinaryReader* in) {
 // What a checkpoint without features keeps of each frame's: every byte of keypoints and
 // descriptors, hashed.
 std::uint64_t FeatureHash(const Features& f) {
-  const std::uint64_t k = internal::Hash64(f.keypoints.data(), f.keypoints.size() * sizeof(Keypoint));
+  std::uint64_t k = internal::Hash64(f.keypoints.data(), f.keypoints.size() * sizeof(Keypoint));
+  if (!f.orb()) {
+    k = internal::Hash64(f.binary.data(), f.binary.size(), k ^ (static_cast<std::uint64_t>(f.kind) << 32 | static_cast<std::uint32_t>(f.width)));
+    return internal::Hash64(f.floats.data(), f.floats.size() * sizeof(float), k);
+  }
   return internal::Hash64(f.descriptors.data(), f.descriptors.size() * sizeof(Descriptor256), k);
 }
 
@@ -213,8 +218,17 @@ void LoopDetector::Save(const std::string& path, const CheckpointOptions& checkp
     out.Put<std::int32_t>(d.frame_features[f].image_width);
     out.Put<std::int32_t>(d.frame_features[f].image_height);
     if (checkpoint.store_features) {
-      out.PutVector(d.frame_features[f].keypoints);
-      out.PutVector(d.frame_features[f].descriptors);
+      const Features& features = d.frame_features[f];
+      out.PutVector(features.keypoints);
+      out.Put<std::uint32_t>(static_cast<std::uint32_t>(features.kind));
+      out.Put<std::int32_t>(features.width);
+      if (features.orb()) {
+        out.PutVector(features.descriptors);
+      } else if (IsBinary(features.kind)) {
+        out.PutVector(features.binary);
+      } else {
+        out.PutVector(features.floats);
+      }
     } else {
       out.Put<std::uint64_t>(d.frame_features[f].size());
       out.Put<std::uint64_t>(FeatureHash(d.frame_features[f]));
@@ -279,7 +293,21 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
     Features features;
     if (stored) {
       features.keypoints = in.GetVector<Keypoint>();
-      features.descriptors = in.GetVector<Descriptor256>();
+      const auto kind = in.Get<std::uint32_t>();
+      if (kind > static_cast<std::uint32_t>(DescriptorKind::kLearned)) in.Fail("frame " + std::to_string(f) + ": unknown descriptor kind");
+      features.kind = static_cast<DescriptorKind>(kind);
+      features.width = in.Get<std::int32_t>();
+      if (features.orb() ? features.width != Descriptor256::kBits : features.width <= 0 || features.width > (1 << 16))
+        in.Fail("frame " + std::to_string(f) + ": bad descriptor width");
+      if (features.orb()) {
+        features.descriptors = in.GetVector<Descriptor256>();
+      } else if (IsBinary(features.kind)) {
+        features.binary = in.GetVector<std::uint8_t>();
+      } else {
+        features.floats = in.GetVector<float>();
+      }
+      if (!features.orb() && (IsBinary(features.kind) ? features.binary.size() % features.row_bytes() : features.floats.size() % features.width) != 0)
+        in.Fail("frame " + std::to_string(f) + ": descriptors are not whole rows");
     } else {
       const auto count = in.Get<std::uint64_t>();
       const auto hash = in.Get<std::uint64_t>();
@@ -291,7 +319,7 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
     }
     features.image_width = width;
     features.image_height = height;
-    if (features.keypoints.size() != features.descriptors.size()) in.Fail("frame " + std::to_string(f) + ": keypoints and descriptors differ in number");
+    if (features.keypoints.size() != features.size()) in.Fail("frame " + std::to_string(f) + ": keypoints and descriptors differ in number");
     for (std::uint32_t i : d.index->Groups(static_cast<FrameId>(f)).feature_indices)
       if (i >= features.size()) in.Fail("frame " + std::to_string(f) + ": direct index names a missing feature");
     d.frame_features.push_back(std::move(features));
@@ -315,7 +343,7 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
   // again against the loaded index (its scores do not depend on when a frame was described).
   if (d.index->method() == IndexMethod::kHbst) {
     if (!d.last.bow.empty()) in.Fail("previous bag of words for an hbst index");
-    if (frames > 0) d.last = d.index->Describe(d.frame_features.back().descriptors);
+    if (frames > 0) d.last = d.index->DescribeFeatures(d.frame_features.back());
   }
   // The window drives the next detections (entries are incremented): only a state that
   // processing can reach is accepted.

@@ -15,6 +15,7 @@
 
 #include "loopdetect/detector/loop_detector_impl.h"
 #include "loopdetect/detector/options_record.h"
+#include "loopdetect/verification/matching.h"
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/timing.h"
 #include "loopdetect/errors.h"
@@ -258,7 +259,7 @@ std::vector<QueryResult> LoopDetector::Impl::CachedQuery(const IndexedFrame& fra
 }
 
 IndexedFrame LoopDetector::Impl::CachedDescribe(const Features& features) const {
-  if (!replay) return index->Describe(features.descriptors);
+  if (!replay) return index->DescribeFeatures(features);
   const std::size_t frame = index->size();
   const std::uint64_t hash = DescriptorHash(features);
   {
@@ -270,7 +271,7 @@ IndexedFrame LoopDetector::Impl::CachedDescribe(const Features& features) const 
       return cached[frame].frame;
     }
   }
-  IndexedFrame described = index->Describe(features.descriptors);
+  IndexedFrame described = index->DescribeFeatures(features);
   std::lock_guard<std::mutex> lock(replay->mutex);
   auto& cached = replay->transforms[index_key];
   if (frame == cached.size()) cached.push_back({hash, described});
@@ -278,7 +279,9 @@ IndexedFrame LoopDetector::Impl::CachedDescribe(const Features& features) const 
 }
 
 std::uint64_t DescriptorHash(const Features& features) {
-  return internal::Hash64(features.descriptors.data(), features.descriptors.size() * sizeof(Descriptor256));
+  if (features.orb()) return internal::Hash64(features.descriptors.data(), features.descriptors.size() * sizeof(Descriptor256));
+  const std::uint64_t h = internal::Hash64(features.binary.data(), features.binary.size());
+  return internal::Hash64(features.floats.data(), features.floats.size() * sizeof(float), h ^ static_cast<std::uint64_t>(features.kind));
 }
 
 std::shared_ptr<ReplayCache> MakeReplayCache() { return std::make_shared<ReplayCache>(); }
@@ -350,9 +353,10 @@ void LoopDetector::Impl::CheckFrame(const Features& features, double timestamp_s
                                     const std::optional<OdometryPose>& pose) const {
   if (pose && !internal::IsValidOdometryPose(*pose))
     throw InvalidArgumentError("odometry pose must be finite with a unit quaternion");
-  if (features.keypoints.size() != features.descriptors.size())
+  if (features.keypoints.size() != features.size() || (!features.orb() && !features.descriptors.empty()))
     throw InvalidArgumentError("Features with " + std::to_string(features.keypoints.size()) + " keypoints and " +
-                               std::to_string(features.descriptors.size()) + " descriptors");
+                               std::to_string(features.size()) + " " + DescribeKind(features.kind, features.width) + " descriptors");
+  internal::ValidateFeatures(features, "Features");
   if (!timestamps.empty() && !(timestamp_s >= timestamps.back()))
     throw InvalidArgumentError("timestamp " + std::to_string(timestamp_s) + " s is before the previous frame's (" +
                                std::to_string(timestamps.back()) + " s)");
@@ -468,7 +472,7 @@ DetectionResult LoopDetector::Query(const Features& features, double timestamp_s
   r.query = static_cast<FrameId>(d.index->size());
   r.timestamp_s = timestamp_s;
   r.num_features = static_cast<int>(features.size());
-  const IndexedFrame frame = d.index->Describe(features.descriptors);
+  const IndexedFrame frame = d.index->DescribeFeatures(features);
   r.times.transform_ms = internal::MillisecondsSince(start);
   TemporalWindow window = d.window;  // the decision sees the window; the detector keeps its own
   d.Detect(frame, features, &window, &r);

@@ -34,6 +34,48 @@ std::string DescribeKind(DescriptorKind kind, int width) {
   return ToString(kind) + " (" + std::to_string(width) + (IsBinary(kind) ? "-bit binary)" : " float)");
 }
 
+Features ToFeatures(DescriptorSet set) {
+  const std::size_t rows = set.binary() ? (set.width > 0 ? set.bytes.size() / static_cast<std::size_t>(set.row_bytes()) : 0)
+                                        : (set.width > 0 ? set.floats.size() / static_cast<std::size_t>(set.width) : 0);
+  if (set.width <= 0 || rows != set.keypoints.size() ||
+      (set.binary() ? rows * static_cast<std::size_t>(set.row_bytes()) != set.bytes.size() : rows * static_cast<std::size_t>(set.width) != set.floats.size()))
+    throw InvalidArgumentError("DescriptorSet of " + DescribeKind(set.kind, set.width) + " descriptors: " +
+                               std::to_string(set.keypoints.size()) + " keypoints do not match the rows");
+  Features f;
+  f.keypoints = std::move(set.keypoints);
+  f.image_width = set.image_width;
+  f.image_height = set.image_height;
+  f.kind = set.kind;
+  f.width = set.width;
+  if (set.kind == DescriptorKind::kOrb) {
+    if (set.width != Descriptor256::kBits) throw InvalidArgumentError("an ORB DescriptorSet must be 256 bits wide, got " + std::to_string(set.width));
+    f.descriptors.resize(rows);
+    for (std::size_t i = 0; i < rows; ++i) f.descriptors[i] = Descriptor256::FromBytes(set.bytes.data() + i * Descriptor256::kBytes);
+  } else if (set.binary()) {
+    f.binary = std::move(set.bytes);
+  } else {
+    f.floats = std::move(set.floats);
+  }
+  return f;
+}
+
+DescriptorSet ToDescriptorSet(const Features& features) {
+  DescriptorSet s;
+  s.kind = features.kind;
+  s.width = features.width;
+  s.keypoints = features.keypoints;
+  s.image_width = features.image_width;
+  s.image_height = features.image_height;
+  if (features.orb()) {
+    s.bytes.resize(features.descriptors.size() * Descriptor256::kBytes);
+    for (std::size_t i = 0; i < features.descriptors.size(); ++i) features.descriptors[i].ToBytes(s.bytes.data() + i * Descriptor256::kBytes);
+  } else {
+    s.bytes = features.binary;
+    s.floats = features.floats;
+  }
+  return s;
+}
+
 std::string ToString(FeatureType type) {
   switch (type) {
     case FeatureType::kOrb: return "orb";

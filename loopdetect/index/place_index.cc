@@ -18,6 +18,13 @@ std::string ToString(IndexMethod method) {
   return "unknown";
 }
 
+IndexedFrame PlaceIndex::DescribeFeatures(const Features& features) const {
+  if (!features.orb())
+    throw InvalidArgumentError("index method " + ToString(method()) + " takes 256-bit ORB descriptors, got " +
+                               DescribeKind(features.kind, features.width) + " descriptors (use vocabulary_tree with a vocabulary of that kind)");
+  return Describe(features.descriptors);
+}
+
 IndexMethod ParseIndexMethod(const std::string& name) {
   const std::string n = internal::CanonicalName(name);
   if (n == "vocabulary_tree") return IndexMethod::kVocabularyTree;

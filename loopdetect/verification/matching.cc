@@ -2,17 +2,30 @@
 
 #include <algorithm>
 #include <climits>
+#include <cmath>
+#include <limits>
+#include <type_traits>
 #include <cstdint>
 
 #include "loopdetect/descriptor.h"
+#include "loopdetect/descriptor_vocabulary.h"
 #include "loopdetect/errors.h"
 
 namespace loopdetect::internal {
 
 void ValidateFeatures(const Features& features, const std::string& what) {
-  if (features.keypoints.size() != features.descriptors.size())
+  if (!features.orb()) {
+    if (!features.descriptors.empty())
+      throw InvalidArgumentError(what + ": " + DescribeKind(features.kind, features.width) + " features with ORB descriptors too");
+    const std::size_t row = IsBinary(features.kind) ? static_cast<std::size_t>(features.row_bytes()) : static_cast<std::size_t>(features.width);
+    const std::size_t stored = IsBinary(features.kind) ? features.binary.size() : features.floats.size();
+    if (features.width <= 0 || stored % row != 0)
+      throw InvalidArgumentError(what + ": " + std::to_string(stored) + " descriptor values are not whole rows of " +
+                                 DescribeKind(features.kind, features.width));
+  }
+  if (features.keypoints.size() != features.size())
     throw InvalidArgumentError(what + ": " + std::to_string(features.keypoints.size()) + " keypoints but " +
-                               std::to_string(features.descriptors.size()) + " descriptors");
+                               std::to_string(features.size()) + " descriptors");
 }
 
 void ValidateFeatureVector(const FeatureVector& fv, std::size_t num_features, const std::string& what) {
@@ -50,12 +63,13 @@ void ValidateFeatureVector(const FeatureVector& fv, std::size_t num_features, co
 namespace {
 
 // Two nearest candidates of one feature among the other image's features.
+template <typename Distance>
 struct Nearest {
-  int best = INT_MAX;
-  int second = INT_MAX;
+  Distance best = std::numeric_limits<Distance>::max();
+  Distance second = std::numeric_limits<Distance>::max();
   int index = -1;  // feature of the other image at distance `best` (first one met on ties)
 
-  void Offer(int distance, int other) {
+  void Offer(Distance distance, int other) {
     if (distance < best) {
       second = best;
       best = distance;
@@ -67,14 +81,13 @@ struct Nearest {
 };
 
 // Compares query features [q_begin, q_end) with match features [m_begin, m_end).
-template <typename QueryIt, typename MatchIt>
-void CompareSets(const Features& query, QueryIt q_begin, QueryIt q_end, const Features& match, MatchIt m_begin,
-                 MatchIt m_end, std::vector<Nearest>* query_nearest, std::vector<Nearest>* match_nearest) {
+template <typename Distance, typename DistanceFn, typename QueryIt, typename MatchIt>
+void CompareSets(const DistanceFn& distance, QueryIt q_begin, QueryIt q_end, MatchIt m_begin, MatchIt m_end,
+                 std::vector<Nearest<Distance>>* query_nearest, std::vector<Nearest<Distance>>* match_nearest) {
   for (QueryIt q = q_begin; q != q_end; ++q) {
-    const Descriptor256& dq = query.descriptors[*q];
-    Nearest& nq = (*query_nearest)[*q];
+    Nearest<Distance>& nq = (*query_nearest)[*q];
     for (MatchIt m = m_begin; m != m_end; ++m) {
-      const int d = HammingDistance(dq, match.descriptors[*m]);
+      const Distance d = distance(*q, *m);
       nq.Offer(d, static_cast<int>(*m));
       if (match_nearest) (*match_nearest)[*m].Offer(d, static_cast<int>(*q));
     }
@@ -92,19 +105,17 @@ struct Counter {
   friend bool operator!=(const Counter& a, const Counter& b) { return a.value != b.value; }
 };
 
-}  // namespace
-
-std::vector<FeatureMatch> MatchFeatures(const GeometricVerificationOptions& options, const Features& query,
-                                        const FeatureVector& query_fv, const Features& match,
-                                        const FeatureVector& match_fv) {
-  std::vector<FeatureMatch> matches;
-  if (options.method == MatchingMethod::kNone || query.empty() || match.empty()) return matches;
-
-  std::vector<Nearest> query_nearest(query.size());
-  std::vector<Nearest> match_nearest_storage;
-  std::vector<Nearest>* match_nearest = nullptr;
+// The matching of MatchFeatures for one distance: Hamming bits (int) or L2 (float); `max_distance`
+// bounds the best distance (the maximum of Distance: no bound).
+template <typename Distance, typename DistanceFn>
+std::vector<FeatureMatch> MatchWith(const GeometricVerificationOptions& options, const DistanceFn& distance, Distance max_distance,
+                                    std::size_t query_size, const FeatureVector& query_fv, std::size_t match_size,
+                                    const FeatureVector& match_fv) {
+  std::vector<Nearest<Distance>> query_nearest(query_size);
+  std::vector<Nearest<Distance>> match_nearest_storage;
+  std::vector<Nearest<Distance>>* match_nearest = nullptr;
   if (options.mutual) {
-    match_nearest_storage.resize(match.size());
+    match_nearest_storage.resize(match_size);
     match_nearest = &match_nearest_storage;
   }
 
@@ -117,24 +128,25 @@ std::vector<FeatureMatch> MatchFeatures(const GeometricVerificationOptions& opti
       } else if (match_fv.nodes[j] < query_fv.nodes[i]) {
         ++j;
       } else {
-        CompareSets(query, query_fv.begin_of(i), query_fv.end_of(i), match, match_fv.begin_of(j), match_fv.end_of(j),
-                    &query_nearest, match_nearest);
+        CompareSets<Distance>(distance, query_fv.begin_of(i), query_fv.end_of(i), match_fv.begin_of(j), match_fv.end_of(j), &query_nearest,
+                              match_nearest);
         ++i;
         ++j;
       }
     }
   } else {
-    CompareSets(query, Counter{0}, Counter{static_cast<std::uint32_t>(query.size())}, match, Counter{0},
-                Counter{static_cast<std::uint32_t>(match.size())}, &query_nearest, match_nearest);
+    CompareSets<Distance>(distance, Counter{0}, Counter{static_cast<std::uint32_t>(query_size)}, Counter{0},
+                          Counter{static_cast<std::uint32_t>(match_size)}, &query_nearest, match_nearest);
   }
 
   // Tests per query feature, then one query feature per match feature.
   constexpr int kUnclaimed = -1;
-  std::vector<int> claimed_by(match.size(), kUnclaimed);
-  for (std::size_t q = 0; q < query.size(); ++q) {
-    const Nearest& n = query_nearest[q];
-    if (n.index < 0 || n.best > options.max_hamming) continue;
-    if (n.second != INT_MAX) {
+  constexpr Distance kNone = std::numeric_limits<Distance>::max();
+  std::vector<int> claimed_by(match_size, kUnclaimed);
+  for (std::size_t q = 0; q < query_size; ++q) {
+    const Nearest<Distance>& n = query_nearest[q];
+    if (n.index < 0 || n.best > max_distance) continue;
+    if (n.second != kNone) {
       if (n.second == 0) continue;  // two exact duplicates: ambiguous
       if (static_cast<double>(n.best) > options.ratio * static_cast<double>(n.second)) continue;
     }
@@ -143,13 +155,47 @@ std::vector<FeatureMatch> MatchFeatures(const GeometricVerificationOptions& opti
     // Query features are visited in ascending order, so on equal distances the lower index stays.
     if (owner == kUnclaimed || n.best < query_nearest[owner].best) owner = static_cast<int>(q);
   }
-  for (std::size_t m = 0; m < match.size(); ++m) {
+  std::vector<FeatureMatch> matches;
+  for (std::size_t m = 0; m < match_size; ++m) {
     if (claimed_by[m] == kUnclaimed) continue;
-    matches.push_back({claimed_by[m], static_cast<int>(m), query_nearest[claimed_by[m]].best});
+    FeatureMatch match{claimed_by[m], static_cast<int>(m), 0};
+    if constexpr (std::is_same_v<Distance, int>) {
+      match.hamming = query_nearest[claimed_by[m]].best;
+    } else {
+      match.l2 = query_nearest[claimed_by[m]].best;
+    }
+    matches.push_back(match);
   }
   std::sort(matches.begin(), matches.end(),
             [](const FeatureMatch& a, const FeatureMatch& b) { return a.query_index < b.query_index; });
   return matches;
+}
+
+}  // namespace
+
+int ScaledMaxHamming(int max_hamming, int width) {
+  return static_cast<int>(std::lround(static_cast<double>(max_hamming) * width / Descriptor256::kBits));
+}
+
+std::vector<FeatureMatch> MatchFeatures(const GeometricVerificationOptions& options, const Features& query,
+                                        const FeatureVector& query_fv, const Features& match,
+                                        const FeatureVector& match_fv) {
+  if (options.method == MatchingMethod::kNone || query.empty() || match.empty()) return {};
+  if (query.kind != match.kind || query.width != match.width)
+    throw InvalidArgumentError("cannot match " + DescribeKind(query.kind, query.width) + " descriptors with " +
+                               DescribeKind(match.kind, match.width) + " descriptors");
+  if (query.orb()) {
+    const auto hamming = [&](std::uint32_t q, std::uint32_t m) { return HammingDistance(query.descriptors[q], match.descriptors[m]); };
+    return MatchWith<int>(options, hamming, options.max_hamming, query.size(), query_fv, match.size(), match_fv);
+  }
+  if (IsBinary(query.kind)) {
+    const int bytes = query.row_bytes();
+    const auto hamming = [&](std::uint32_t q, std::uint32_t m) { return HammingDistance(query.binary_row(q), match.binary_row(m), bytes); };
+    return MatchWith<int>(options, hamming, ScaledMaxHamming(options.max_hamming, query.width), query.size(), query_fv, match.size(), match_fv);
+  }
+  const int dim = query.width;
+  const auto l2 = [&](std::uint32_t q, std::uint32_t m) { return std::sqrt(SquaredL2(query.float_row(q), match.float_row(m), dim)); };
+  return MatchWith<float>(options, l2, std::numeric_limits<float>::max(), query.size(), query_fv, match.size(), match_fv);
 }
 
 }  // namespace loopdetect::internal

@@ -356,8 +356,9 @@ DescriptorVocabulary DescriptorVocabulary::Train(const std::vector<DescriptorSet
 }
 
 template <typename Row, typename Distance>
-WordId DescriptorVocabulary::Descend(Row row, Distance distance) const {
+WordId DescriptorVocabulary::Descend(Row row, Distance distance, int target_depth, NodeId* node_at_depth) const {
   NodeId node = 0;
+  int depth = 0;
   while (word_of_node_[node] < 0) {
     const NodeId first = first_child_[node];
     NodeId best = first;
@@ -370,38 +371,82 @@ WordId DescriptorVocabulary::Descend(Row row, Distance distance) const {
       }
     }
     node = best;
+    if (++depth <= target_depth && node_at_depth) *node_at_depth = node;
   }
   return static_cast<WordId>(word_of_node_[node]);
 }
 
 WordId DescriptorVocabulary::Quantize(const std::uint8_t* binary_row) const {
   const int bytes = (width_ + 7) / 8;
-  return Descend(binary_row, [&](const std::uint8_t* r, NodeId n) { return HammingDistance(r, binary_centre(n), bytes); });
+  return Descend(binary_row, [&](const std::uint8_t* r, NodeId n) { return HammingDistance(r, binary_centre(n), bytes); }, 0, nullptr);
 }
 
 WordId DescriptorVocabulary::Quantize(const float* float_row) const {
-  return Descend(float_row, [&](const float* r, NodeId n) { return SquaredL2(r, float_centre(n), width_); });
+  return Descend(float_row, [&](const float* r, NodeId n) { return SquaredL2(r, float_centre(n), width_); }, 0, nullptr);
 }
 
 BowVector DescriptorVocabulary::Transform(const DescriptorSet& descriptors) const {
   BowVector bow;
   if (descriptors.empty()) return bow;
   CheckKind(descriptors.kind, descriptors.width);
-  std::vector<WordId> words(descriptors.size());
-  for (std::size_t i = 0; i < descriptors.size(); ++i)
-    words[i] = descriptors.binary() ? Quantize(descriptors.binary_row(i)) : Quantize(descriptors.float_row(i));
+  TransformRows(
+      descriptors.size(), [&](std::size_t i) { return descriptors.binary_row(i); }, [&](std::size_t i) { return descriptors.float_row(i); }, 0,
+      &bow, nullptr);
+  return bow;
+}
+
+void DescriptorVocabulary::Transform(const Features& features, int levels_up, BowVector* bow, FeatureVector* direct_index) const {
+  if (levels_up < 0 || levels_up >= levels_)
+    throw InvalidArgumentError("direct index levels up must be in 0.." + std::to_string(levels_ - 1) + " (got " + std::to_string(levels_up) + ")");
+  bow->entries.clear();
+  if (direct_index) *direct_index = FeatureVector{};
+  if (features.empty()) return;
+  CheckKind(features.kind, features.width);
+  if (features.orb())
+    throw InvalidArgumentError("the vocabulary is for " + DescribeKind(kind_, width_) + " descriptors, got orb (256-bit binary) descriptors");
+  TransformRows(
+      features.size(), [&](std::size_t i) { return features.binary_row(i); }, [&](std::size_t i) { return features.float_row(i); }, levels_up,
+      bow, direct_index);
+}
+
+template <typename BinaryRow, typename FloatRow>
+void DescriptorVocabulary::TransformRows(std::size_t rows, BinaryRow binary_row, FloatRow float_row, int levels_up, BowVector* bow,
+                                         FeatureVector* direct_index) const {
+  const int bytes = (width_ + 7) / 8;
+  const int target_depth = levels_ - levels_up;
+  std::vector<WordId> words;
+  words.reserve(rows);
+  std::vector<std::pair<NodeId, std::uint32_t>> node_features;
+  for (std::size_t i = 0; i < rows; ++i) {
+    NodeId node = 0;
+    const WordId word = binary()
+        ? Descend(binary_row(i), [&](const std::uint8_t* r, NodeId n) { return HammingDistance(r, binary_centre(n), bytes); }, target_depth, &node)
+        : Descend(float_row(i), [&](const float* r, NodeId n) { return SquaredL2(r, float_centre(n), width_); }, target_depth, &node);
+    const double w = (weighting_ == WeightingType::kTfIdf || weighting_ == WeightingType::kIdf) ? idf_[word] : 1.0;
+    if (w <= 0.0) continue;  // as DBoW2: a word in every training image carries no information
+    words.push_back(word);
+    if (direct_index) node_features.emplace_back(node, static_cast<std::uint32_t>(i));
+  }
   std::sort(words.begin(), words.end());
   const bool accumulate = weighting_ == WeightingType::kTfIdf || weighting_ == WeightingType::kTf;  // as DBoW2
   for (std::size_t i = 0; i < words.size();) {
     std::size_t j = i;
     while (j < words.size() && words[j] == words[i]) ++j;
     const double w = (weighting_ == WeightingType::kTfIdf || weighting_ == WeightingType::kIdf) ? idf_[words[i]] : 1.0;
-    const double weight = accumulate ? w * static_cast<double>(j - i) : w;
-    if (weight > 0.0) bow.entries.push_back({words[i], weight});
+    bow->entries.push_back({words[i], accumulate ? w * static_cast<double>(j - i) : w});
     i = j;
   }
-  Normalize(RequiredNorm(scoring_), &bow);
-  return bow;
+  Normalize(RequiredNorm(scoring_), bow);
+  if (!direct_index) return;
+  std::sort(node_features.begin(), node_features.end());
+  for (const auto& [node, feature] : node_features) {
+    if (direct_index->nodes.empty() || direct_index->nodes.back() != node) {
+      direct_index->nodes.push_back(node);
+      direct_index->offsets.push_back(static_cast<std::uint32_t>(direct_index->feature_indices.size()));
+    }
+    direct_index->feature_indices.push_back(feature);
+  }
+  if (!direct_index->nodes.empty()) direct_index->offsets.push_back(static_cast<std::uint32_t>(direct_index->feature_indices.size()));
 }
 
 std::string DescriptorVocabulary::Description() const {
@@ -414,8 +459,8 @@ constexpr char kMagic[4] = {'L', 'D', 'K', 'V'};
 constexpr std::uint32_t kVersion = 1;
 }  // namespace
 
-void DescriptorVocabulary::Save(const std::string& path) const {
-  internal::BinaryWriter w;
+void DescriptorVocabulary::Serialize(internal::BinaryWriter* out) const {
+  internal::BinaryWriter& w = *out;
   w.PutBytes(kMagic, 4);
   w.Put<std::uint32_t>(kVersion);
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(kind_));
@@ -431,6 +476,17 @@ void DescriptorVocabulary::Save(const std::string& path) const {
   w.PutVector(bytes_);
   w.PutVector(floats_);
   w.PutVector(idf_);
+}
+
+std::uint64_t DescriptorVocabulary::checksum() const {
+  internal::BinaryWriter w;
+  Serialize(&w);
+  return internal::Hash64(w.buffer().data(), w.buffer().size());
+}
+
+void DescriptorVocabulary::Save(const std::string& path) const {
+  internal::BinaryWriter w;
+  Serialize(&w);
   const std::uint64_t sum = internal::Hash64(w.buffer().data(), w.buffer().size());
   w.Put<std::uint64_t>(sum);
   internal::WriteFileAtomically(path, w.buffer());
@@ -483,6 +539,7 @@ FrameId DescriptorDatabase::Add(const BowVector& bow) {
     if (e.word >= postings_.size()) postings_.resize(e.word + 1);
     postings_[e.word].push_back(id);
   }
+  num_postings_ += bow.entries.size();
   frames_.push_back(bow);
   return id;
 }
