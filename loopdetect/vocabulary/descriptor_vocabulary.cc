@@ -11,6 +11,7 @@
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/core/random.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/vocabulary/direct_index.h"
 
 namespace loopdetect {
 
@@ -437,16 +438,7 @@ void DescriptorVocabulary::TransformRows(std::size_t rows, BinaryRow binary_row,
     i = j;
   }
   Normalize(RequiredNorm(scoring_), bow);
-  if (!direct_index) return;
-  std::sort(node_features.begin(), node_features.end());
-  for (const auto& [node, feature] : node_features) {
-    if (direct_index->nodes.empty() || direct_index->nodes.back() != node) {
-      direct_index->nodes.push_back(node);
-      direct_index->offsets.push_back(static_cast<std::uint32_t>(direct_index->feature_indices.size()));
-    }
-    direct_index->feature_indices.push_back(feature);
-  }
-  if (!direct_index->nodes.empty()) direct_index->offsets.push_back(static_cast<std::uint32_t>(direct_index->feature_indices.size()));
+  if (direct_index) internal::BuildDirectIndex(&node_features, direct_index);
 }
 
 std::string DescriptorVocabulary::Description() const {

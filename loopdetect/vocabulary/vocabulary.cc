@@ -10,6 +10,7 @@
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/huge_pages.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/vocabulary/direct_index.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
 
 namespace loopdetect {
@@ -269,21 +270,7 @@ void Vocabulary::Transform(const std::vector<Descriptor256>& descriptors, int le
     }
   }
   Normalize(RequiredNorm(scoring_), bow);
-  if (direct_index) {
-    std::sort(node_features.begin(), node_features.end());
-    direct_index->nodes.clear();
-    direct_index->offsets.clear();
-    direct_index->feature_indices.clear();
-    direct_index->feature_indices.reserve(node_features.size());
-    for (const auto& [node, feature] : node_features) {
-      if (direct_index->nodes.empty() || direct_index->nodes.back() != node) {
-        direct_index->nodes.push_back(node);
-        direct_index->offsets.push_back(static_cast<std::uint32_t>(direct_index->feature_indices.size()));
-      }
-      direct_index->feature_indices.push_back(feature);
-    }
-    if (!direct_index->nodes.empty()) direct_index->offsets.push_back(static_cast<std::uint32_t>(direct_index->feature_indices.size()));
-  }
+  if (direct_index) internal::BuildDirectIndex(&node_features, direct_index);
 }
 
 bool operator==(const Vocabulary& a, const Vocabulary& b) {
