@@ -228,9 +228,9 @@ TEST(DescriptorTreeIndex, QueryRanksLikeBruteForceScoring) {
     ASSERT_EQ(results.size(), brute.size());
     for (std::size_t i = 0; i < brute.size(); ++i) {
       EXPECT_EQ(results[i].frame, brute[i].frame);
-      EXPECT_DOUBLE_EQ(results[i].score, brute[i].score);
+      EXPECT_NEAR(results[i].score, brute[i].score, 1e-12);
     }
-    EXPECT_DOUBLE_EQ(index.ScoreAdded(frames[q], 3), Score(vocabulary->scoring(), frames[q].bow, frames[3].bow));
+    EXPECT_NEAR(index.ScoreAdded(frames[q], 3), Score(vocabulary->scoring(), frames[q].bow, frames[3].bow), 1e-12);
   }
   // ORB descriptors, or another kind, are refused naming both.
   try {

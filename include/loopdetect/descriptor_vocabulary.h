@@ -119,14 +119,17 @@ class DescriptorVocabulary {
   friend class DescriptorVocabularyTrainer;
 };
 
-// Inverted index over bags of words of one DescriptorVocabulary: word -> frames. A query scores,
-// with the vocabulary's scoring, every frame sharing a word with it.
+// Inverted index over bags of words of one DescriptorVocabulary: word -> postings (frame,
+// weight). A query adds each shared word's term of the vocabulary's scoring to the frame's
+// accumulator (as the ORB Database does; its cost is the postings of the query's words) and keeps
+// the best frames.
 class DescriptorDatabase {
  public:
   explicit DescriptorDatabase(ScoringType scoring) : scoring_(scoring) {}
   FrameId Add(const BowVector& bow);
   // The `max_results` best frames with id <= max_frame sharing a word with `bow` (score > 0),
-  // best first, ties: lower frame id first.
+  // best first, ties: lower frame id first; max_results < 0: all of them. Not safe
+  // concurrently with Add or another Query (it reuses the accumulators).
   std::vector<QueryResult> Query(const BowVector& bow, int max_results, std::int64_t max_frame) const;
   std::size_t size() const { return frames_.size(); }
   const BowVector& bow(FrameId frame) const { return frames_[frame]; }
@@ -135,10 +138,15 @@ class DescriptorDatabase {
   std::size_t num_postings() const { return num_postings_; }
 
  private:
+  struct Posting {
+    FrameId frame;
+    double weight;
+  };
   ScoringType scoring_;
   std::size_t num_postings_ = 0;
-  std::vector<std::vector<FrameId>> postings_;  // per word, frames ascending
+  std::vector<std::vector<Posting>> postings_;  // per word, frames ascending
   std::vector<BowVector> frames_;
+  mutable std::vector<double> accumulated_;  // per frame, zero between queries
 };
 
 // Hamming distance of two rows of `bytes` bytes.

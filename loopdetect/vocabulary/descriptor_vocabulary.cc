@@ -10,6 +10,7 @@
 #include "loopdetect/core/checksum.h"
 #include "loopdetect/core/file_util.h"
 #include "loopdetect/core/random.h"
+#include "loopdetect/database/inverted_scoring.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/vocabulary/direct_index.h"
 
@@ -529,32 +530,41 @@ FrameId DescriptorDatabase::Add(const BowVector& bow) {
   const FrameId id = static_cast<FrameId>(frames_.size());
   for (const BowEntry& e : bow.entries) {
     if (e.word >= postings_.size()) postings_.resize(e.word + 1);
-    postings_[e.word].push_back(id);
+    postings_[e.word].push_back({id, e.weight});
   }
   num_postings_ += bow.entries.size();
   frames_.push_back(bow);
+  accumulated_.push_back(0.0);
   return id;
 }
 
 std::vector<QueryResult> DescriptorDatabase::Query(const BowVector& bow, int max_results, std::int64_t max_frame) const {
-  std::vector<FrameId> candidates;
-  for (const BowEntry& e : bow.entries) {
-    if (e.word >= postings_.size()) continue;
-    for (FrameId f : postings_[e.word]) {
-      if (static_cast<std::int64_t>(f) > max_frame) break;
-      candidates.push_back(f);
+  if (max_frame < 0 || max_results == 0 || frames_.empty()) return {};
+  const auto last = static_cast<FrameId>(std::min<std::int64_t>(max_frame, static_cast<std::int64_t>(frames_.size()) - 1));
+  const double log_eps = std::log(std::numeric_limits<double>::epsilon());
+  // Each shared word adds its term to the frame's accumulator (the cost is the postings the
+  // query's words hold), then the frames with a sum are scored and the best kept.
+  internal::WithScoring(scoring_, [&](auto scoring) {
+    constexpr ScoringType kScoring = decltype(scoring)::value;
+    for (const BowEntry& e : bow.entries) {
+      if (e.word >= postings_.size()) continue;
+      for (const Posting& p : postings_[e.word]) {
+        if (p.frame > last) break;
+        accumulated_[p.frame] += internal::PostingTerm<kScoring>(e.weight, p.weight, log_eps);
+      }
     }
+  });
+  const double kl_constant = internal::KlConstant(scoring_, bow, log_eps);
+  const std::size_t k = max_results < 0 ? static_cast<std::size_t>(last) + 1 : static_cast<std::size_t>(max_results);
+  internal::BestResults best(k, static_cast<std::size_t>(last) + 1);
+  for (FrameId f = 0; f <= last; ++f) {
+    const double sum = accumulated_[f];
+    if (sum == 0.0) continue;  // no shared word (every term is non-zero for positive weights)
+    accumulated_[f] = 0.0;
+    const double score = internal::ScoreOfSum(scoring_, sum, kl_constant);
+    if (score > 0.0) best.Offer({f, score});
   }
-  std::sort(candidates.begin(), candidates.end());
-  candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
-  std::vector<QueryResult> out;
-  for (FrameId f : candidates) {
-    const double s = Score(scoring_, bow, frames_[f]);
-    if (s > 0.0) out.push_back({f, s});
-  }
-  std::stable_sort(out.begin(), out.end(), [](const QueryResult& a, const QueryResult& b) { return a.score > b.score; });
-  if (max_results >= 0 && out.size() > static_cast<std::size_t>(max_results)) out.resize(static_cast<std::size_t>(max_results));
-  return out;
+  return best.Take();
 }
 
 }  // namespace loopdetect
