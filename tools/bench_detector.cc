@@ -12,6 +12,7 @@
 #include "loopdetect/dataset.h"
 #include "loopdetect/errors.h"
 #include "loopdetect/loop_detector.h"
+#include "tools/add_times.h"
 #include "tools/bench_detector.h"
 #include "tools/feature_pipeline.h"
 #include "tools/feature_cache.h"
@@ -86,16 +87,16 @@ bool QueryBench(const DetectorBenchArgs& args, const RunConfig& config, const st
   ReferenceQueryIndex reference(vocabulary.num_words(), vocabulary.scoring());
   std::printf("\nquery time vs database size (median of %d queries, ms; max_db_results %d)\n", args.queries,
               config.detector.max_db_results);
-  std::printf("  %8s %12s %10s %14s %8s %10s %9s %10s %12s\n", "frames", "postings", "query", "before (ref)", "ratio", "brute", "ratio",
-              "results", "slowest add");
+  std::printf("  %8s %12s %10s %14s %8s %10s %9s %10s %12s %10s %10s\n", "frames", "postings", "query", "before (ref)", "ratio", "brute",
+              "ratio", "results", "slowest add", "at frame", "p99 add");
   bool all_same = true;
   std::size_t next = 0;
   for (int target : args.database_sizes) {
-    double slowest_add_ms = 0.0;  // the adds that lay the flat arrays out anew
+    AddTimes add_times;  // since the previous size: the slowest are those that re-lay the index out
     while (database.size() < static_cast<std::size_t>(target)) {
       const auto start = SteadyClock::now();
-      database.Add(bows[next % bows.size()], fvs[next % fvs.size()]);
-      slowest_add_ms = std::max(slowest_add_ms, MillisecondsSince(start));
+      const FrameId added = database.Add(bows[next % bows.size()], fvs[next % fvs.size()]);
+      add_times.Record(added, MillisecondsSince(start));
       reference.Add(bows[next % bows.size()]);
       ++next;
     }
@@ -131,12 +132,13 @@ bool QueryBench(const DetectorBenchArgs& args, const RunConfig& config, const st
     all_same = all_same && same;
     const double ms = UpperMedian(indexed), ref_ms = UpperMedian(before);
     if (brute.empty())
-      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10s %9s %10s %9.1f ms\n", database.size(), database.num_postings(), ms, ref_ms,
-                  ref_ms / std::max(1e-9, ms), "-", "-", same ? "identical" : "DIFFER", slowest_add_ms);
+      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10s %9s %10s %9.3f ms %10zu %7.3f ms\n", database.size(), database.num_postings(), ms,
+                  ref_ms, ref_ms / std::max(1e-9, ms), "-", "-", same ? "identical" : "DIFFER", add_times.max_ms(), add_times.max_frame(),
+                  add_times.p99_ms());
     else
-      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10.3f %8.0fx %10s %9.1f ms\n", database.size(), database.num_postings(), ms, ref_ms,
-                  ref_ms / std::max(1e-9, ms), UpperMedian(brute), UpperMedian(brute) / std::max(1e-9, ms), same ? "identical" : "DIFFER",
-                  slowest_add_ms);
+      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10.3f %8.0fx %10s %9.3f ms %10zu %7.3f ms\n", database.size(), database.num_postings(),
+                  ms, ref_ms, ref_ms / std::max(1e-9, ms), UpperMedian(brute), UpperMedian(brute) / std::max(1e-9, ms),
+                  same ? "identical" : "DIFFER", add_times.max_ms(), add_times.max_frame(), add_times.p99_ms());
     std::fflush(stdout);
   }
   return all_same;

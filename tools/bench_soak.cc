@@ -5,7 +5,8 @@
 // at 5k / 20k / 50k / 100k frames and the bytes per posting overall. At those sizes it also
 // times the database query on the drive's bags beside the query as it was before the flat-array
 // rewrite (tools/reference_query.h, fed the same bags; the results must be identical), in
-// alternating passes over the last 200 frames' bags. Not a test: numbers to read.
+// alternating passes over the last 200 frames' bags, and the slowest and the 99th-percentile
+// single Add of that database since the previous mark (and overall). Not a test: numbers to read.
 #include "tools/bench_soak.h"
 
 #include <unistd.h>
@@ -22,6 +23,7 @@
 #include "loopdetect/database.h"
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
+#include "tools/add_times.h"
 #include "tools/reference_query.h"
 #include "tools/synthetic_drive.h"
 
@@ -74,7 +76,10 @@ int RunSoak(const SoakArgs& args) {
     int frames;
     double ms, reference_ms;
     bool same;
+    double max_add_ms, p99_add_ms;  // of the shadow database's adds since the previous mark
+    std::size_t max_add_frame;
   };
+  AddTimes add_times, all_add_times;
   std::vector<Comparison> comparisons;
   std::vector<double> recent_query;  // last 1000 frames
   // A detection is right when the match shows the query's place: the two views share landmarks
@@ -107,7 +112,11 @@ int RunSoak(const SoakArgs& args) {
       BowVector bow;
       FeatureVector fv;
       vocabulary->Transform(drive.Frame(frame).descriptors, options.direct_index_levels_up, &bow, &fv);
+      const auto add_start = internal::SteadyClock::now();
       shadow.Add(bow, fv);
+      const double add_ms = internal::MillisecondsSince(add_start);
+      add_times.Record(frame, add_ms);
+      all_add_times.Record(frame, add_ms);
       reference.Add(bow);
       recent_bows.push_back(std::move(bow));
       if (recent_bows.size() > 200) recent_bows.erase(recent_bows.begin());
@@ -132,7 +141,9 @@ int RunSoak(const SoakArgs& args) {
             else same = same && results == expected[q];
           }
         }
-        comparisons.push_back({done, internal::UpperMedian(ms), internal::UpperMedian(reference_ms), same});
+        comparisons.push_back({done, internal::UpperMedian(ms), internal::UpperMedian(reference_ms), same, add_times.max_ms(),
+                               add_times.p99_ms(), add_times.max_frame()});
+        add_times.Clear();
       }
     }
     if (done % args.report_every == 0 || done == args.frames) {
@@ -159,10 +170,14 @@ int RunSoak(const SoakArgs& args) {
   if (!comparisons.empty()) std::printf("\ndatabase query on the drive's bags (median of 200 queries x 2 passes each, ms):");
   bool all_same = true;
   for (const Comparison& c : comparisons) {
-    std::printf("\n  %6d frames: %.3f ms, before the flat arrays %.3f ms (%.2fx), results %s", c.frames, c.ms, c.reference_ms,
-                c.reference_ms / std::max(1e-9, c.ms), c.same ? "identical" : "DIFFER");
+    std::printf("\n  %6d frames: %.3f ms, before the flat arrays %.3f ms (%.2fx), results %s; adds since the last mark: max %.3f ms "
+                "(frame %zu), p99 %.3f ms", c.frames, c.ms, c.reference_ms, c.reference_ms / std::max(1e-9, c.ms),
+                c.same ? "identical" : "DIFFER", c.max_add_ms, c.max_add_frame, c.p99_add_ms);
     all_same = all_same && c.same;
   }
+  if (all_add_times.count() > 0)
+    std::printf("\nsingle Add of that database, all %zu frames: max %.3f ms (frame %zu), p99 %.3f ms", all_add_times.count(),
+                all_add_times.max_ms(), all_add_times.max_frame(), all_add_times.p99_ms());
   std::printf("\nmemory: %.1f MiB grown over %zu frames = %.0f B/frame, %.1f B/posting (%zu postings, %.1f per frame)\n",
               grown / 1048576.0, s.frames, grown / static_cast<double>(s.frames), grown / static_cast<double>(std::max<std::size_t>(1, s.postings)),
               s.postings, static_cast<double>(s.postings) / static_cast<double>(s.frames));
