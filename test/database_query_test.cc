@@ -1,5 +1,6 @@
 // The vocabulary tree database's query (flat word-ordered postings with room to grow, overflow
-// vectors, layouts renewed as the database grows) against two oracles on random databases: the
+// vectors, layouts renewed as the database grows, each re-layout spread over the adds that follow
+// it) against two oracles on random databases: the
 // query as it was before (tools/reference_query.h: a vector of postings per word) and a brute-force
 // scorer over the stored bags that sums each frame's terms in the query's word order and ranks
 // every frame. Both must agree exactly: the same frames in the same order, the same scores bit
@@ -14,6 +15,7 @@
 
 #include <gtest/gtest.h>
 
+#include "loopdetect/core/binary_io.h"
 #include "loopdetect/core/random.h"
 #include "loopdetect/database.h"
 #include "loopdetect/errors.h"
@@ -101,6 +103,62 @@ TEST_P(DatabaseQueryTest, EqualsTheVectorPerWordQueryBitForBitAsTheDatabaseGrows
   EXPECT_GT(nonempty, compared / 2);
 }
 
+// A re-layout moves the index word by word over the adds after it starts; queries read the moved
+// words from the new arrays and the others from the old ones. Queried after every add while one
+// is in progress (and after the add that ends it), with random limits, against the reference;
+// the bags read back at those points are the bags added.
+TEST_P(DatabaseQueryTest, EqualsTheVectorPerWordQueryAtEveryAddOfEveryRelayout) {
+  const auto vocabulary = SyntheticVocabulary(3, GetParam());  // 1000 words
+  Database db(vocabulary, 1);
+  cli::ReferenceQueryIndex reference(vocabulary->num_words(), vocabulary->scoring());
+  std::vector<BowVector> added;
+  internal::Random rng(31);
+  int relayouts = 0, adds_in_relayout = 0, longest_relayout = 0;
+  std::size_t compared = 0, nonempty = 0;
+  bool was_in_progress = false;
+  for (int frame = 0; frame < 8000; ++frame) {
+    const BowVector bow = RandomBag(&rng, vocabulary->num_words(), static_cast<int>(rng.Below(70)), rng.Below(50) == 0);
+    db.Add(bow, FeatureVector{});
+    reference.Add(bow);
+    added.push_back(bow);
+    const bool in_progress = db.relayout_in_progress();
+    if (in_progress && !was_in_progress) {
+      ++relayouts;
+      adds_in_relayout = 0;
+    }
+    if (in_progress) longest_relayout = std::max(longest_relayout, ++adds_in_relayout);
+    if (in_progress || was_in_progress) {
+      for (int q = 0; q < 3; ++q) {
+        const BowVector query = RandomBag(&rng, vocabulary->num_words(), 1 + static_cast<int>(rng.Below(80)), rng.Below(8) == 0);
+        const int max_results = rng.Below(4) == 0 ? 1 << 20 : 1 + static_cast<int>(rng.Below(60));
+        const std::int64_t max_frame = rng.Below(3) == 0 ? frame : static_cast<std::int64_t>(rng.Below(frame + 30)) - 10;
+        const auto got = db.Query(query, max_results, max_frame);
+        ASSERT_EQ(got, reference.Query(query, max_results, max_frame))
+            << "frame " << frame << (in_progress ? " (re-layout in progress)" : " (re-layout just ended)") << ", max_frame " << max_frame;
+        ++compared;
+        nonempty += !got.empty();
+      }
+      const auto f = static_cast<FrameId>(rng.Below(added.size()));
+      const BowVector& bag = added[f];
+      if (bag.entries.empty() || std::is_sorted(bag.entries.begin(), bag.entries.end(), [](const BowEntry& a, const BowEntry& b) {
+            return a.word <= b.word;  // clean bags only: a repeated word reads back its first weight
+          })) {
+        const BowVector read = db.bow(f);
+        ASSERT_EQ(read.entries.size(), bag.entries.size()) << f;
+        for (std::size_t i = 0; i < read.entries.size(); ++i) {
+          ASSERT_EQ(read.entries[i].word, bag.entries[i].word) << f;
+          ASSERT_EQ(read.entries[i].weight, static_cast<double>(static_cast<float>(bag.entries[i].weight))) << f;
+        }
+      }
+    }
+    was_in_progress = in_progress;
+  }
+  EXPECT_GE(relayouts, 5);           // 11
+  EXPECT_GE(longest_relayout, 20);  // spread over adds, not done in one (34)
+  EXPECT_GT(compared, 300u);
+  EXPECT_GT(nonempty, compared / 2);
+}
+
 // The vocabulary's own bags (tf-idf, normalised), queried with the detector's limits.
 TEST_P(DatabaseQueryTest, EqualsTheVectorPerWordQueryOnTransformedImages) {
   const auto images = test::ClusteredImages(30, 120, 400, 5);
@@ -174,6 +232,53 @@ TEST(DatabaseQuery, BagsReadBackAndSavedDatabasesAnswerIdentically) {
     const std::int64_t last = static_cast<std::int64_t>(rng.Below(frames.size() + 10));
     EXPECT_EQ(loaded.Query(query, 50, last), db.Query(query, 50, last));
   }
+}
+
+// A database serialised while a re-layout is in progress: the bytes are the documented format of
+// the bags added (written here field by field), and the database loaded from them answers as a
+// brute-force ranking of those bags.
+TEST(DatabaseQuery, SerializedDuringARelayoutTheBytesAreThoseOfTheBagsAdded) {
+  const auto vocabulary = SyntheticVocabulary(4, ScoringType::kL1);  // 10000 words
+  Database db(vocabulary, 1);
+  std::vector<BowVector> frames;
+  internal::Random rng(37);
+  int checked = 0;
+  for (int frame = 0; frame < 3000 && checked < 12; ++frame) {
+    frames.push_back(RandomBag(&rng, vocabulary->num_words(), static_cast<int>(rng.Below(200)), false));
+    db.Add(frames.back(), FeatureVector{});
+    if (!db.relayout_in_progress() || rng.Below(4) != 0) continue;
+    ++checked;
+    internal::BinaryWriter expected;
+    expected.Put<std::uint64_t>(vocabulary->checksum());
+    expected.Put<std::int32_t>(1);
+    expected.Put<std::uint64_t>(frames.size());
+    for (const BowVector& bag : frames) {
+      std::vector<WordId> words;
+      std::vector<float> weights;
+      for (const BowEntry& e : bag.entries) {
+        words.push_back(e.word);
+        weights.push_back(static_cast<float>(e.weight));
+      }
+      expected.PutVector(words);
+      expected.PutVector(weights);
+      for (int empty = 0; empty < 3; ++empty) expected.PutVector(std::vector<std::uint32_t>{});  // the direct index
+    }
+    internal::BinaryWriter got;
+    db.Serialize(&got);
+    ASSERT_TRUE(got.buffer() == expected.buffer()) << "frame " << frame;
+    internal::BinaryReader in(got.buffer().data(), got.buffer().size(), "serialised database");
+    const Database loaded = Database::Deserialize(&in, vocabulary);
+    EXPECT_FALSE(loaded.relayout_in_progress());
+    for (int q = 0; q < 3; ++q) {
+      const BowVector query = RandomBag(&rng, vocabulary->num_words(), 1 + static_cast<int>(rng.Below(200)), false);
+      const int max_results = 1 + static_cast<int>(rng.Below(100));
+      const std::int64_t last = static_cast<std::int64_t>(rng.Below(frames.size() + 5));
+      const auto brute = BruteForceL1(frames, query, max_results, last);
+      ASSERT_EQ(db.Query(query, max_results, last), brute) << frame;
+      ASSERT_EQ(loaded.Query(query, max_results, last), brute) << frame;
+    }
+  }
+  EXPECT_EQ(checked, 12);
 }
 
 TEST(DatabaseQuery, AFrameWithAWordOutsideTheVocabularyIsRefusedWithoutATrace) {

@@ -87,8 +87,8 @@ bool QueryBench(const DetectorBenchArgs& args, const RunConfig& config, const st
   ReferenceQueryIndex reference(vocabulary.num_words(), vocabulary.scoring());
   std::printf("\nquery time vs database size (median of %d queries, ms; max_db_results %d)\n", args.queries,
               config.detector.max_db_results);
-  std::printf("  %8s %12s %10s %14s %8s %10s %9s %10s %12s %10s %10s\n", "frames", "postings", "query", "before (ref)", "ratio", "brute",
-              "ratio", "results", "slowest add", "at frame", "p99 add");
+  std::printf("  %8s %12s %10s %14s %8s %10s %9s %10s %12s %10s %10s %10s\n", "frames", "postings", "query", "before (ref)", "ratio", "brute",
+              "ratio", "results", "slowest add", "at frame", "p99 add", "re-layout");
   bool all_same = true;
   std::size_t next = 0;
   for (int target : args.database_sizes) {
@@ -132,13 +132,14 @@ bool QueryBench(const DetectorBenchArgs& args, const RunConfig& config, const st
     all_same = all_same && same;
     const double ms = UpperMedian(indexed), ref_ms = UpperMedian(before);
     if (brute.empty())
-      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10s %9s %10s %9.3f ms %10zu %7.3f ms\n", database.size(), database.num_postings(), ms,
+      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10s %9s %10s %9.3f ms %10zu %7.3f ms %10s\n", database.size(), database.num_postings(), ms,
                   ref_ms, ref_ms / std::max(1e-9, ms), "-", "-", same ? "identical" : "DIFFER", add_times.max_ms(), add_times.max_frame(),
-                  add_times.p99_ms());
+                  add_times.p99_ms(), database.relayout_in_progress() ? "running" : "-");
     else
-      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10.3f %8.0fx %10s %9.3f ms %10zu %7.3f ms\n", database.size(), database.num_postings(),
+      std::printf("  %8zu %12zu %10.3f %14.3f %7.2fx %10.3f %8.0fx %10s %9.3f ms %10zu %7.3f ms %10s\n", database.size(), database.num_postings(),
                   ms, ref_ms, ref_ms / std::max(1e-9, ms), UpperMedian(brute), UpperMedian(brute) / std::max(1e-9, ms),
-                  same ? "identical" : "DIFFER", add_times.max_ms(), add_times.max_frame(), add_times.p99_ms());
+                  same ? "identical" : "DIFFER", add_times.max_ms(), add_times.max_frame(), add_times.p99_ms(),
+                  database.relayout_in_progress() ? "running" : "-");
     std::fflush(stdout);
   }
   return all_same;

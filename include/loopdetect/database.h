@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <string>
 #include <vector>
@@ -44,6 +45,9 @@ class Database {
 
   std::size_t size() const { return direct_index_.size(); }
   std::size_t num_postings() const { return num_postings_; }
+  // Whether the inverted index is being laid out anew over the coming adds (no effect on any
+  // result; for tests and diagnostics).
+  bool relayout_in_progress() const { return relayout_in_progress_; }
   // Bytes held by the inverted index (postings with their spare room, per-word spans and
   // overflow) and the per-frame word lists; not the direct index.
   std::size_t inverted_index_bytes() const;
@@ -76,7 +80,12 @@ class Database {
   // into place, and a query reads its words' postings as sequential streams in address order.
   // A posting that finds its word's span full goes to the word's overflow vector; once those hold
   // a thirty-second of all postings the arrays are laid out anew (each posting is copied about 6
-  // times over the database's life).
+  // times over the database's life). That re-layout is spread over the following adds, so that no
+  // single Add copies the whole index (seconds at 100k frames): each Add first moves a bounded
+  // number of words, in word order, into next_frames_ / next_weights_; words below moved_words_
+  // are read and written there (their spans_ entries already describe the new layout), the others
+  // still in frames_ / weights_, and the arrays are swapped once every word has moved. A word's
+  // overflow vector belongs to whichever layout the word is in.
   struct WordSpan {
     std::uint64_t begin = 0;
     std::uint32_t size = 0;
@@ -87,14 +96,31 @@ class Database {
   std::vector<float> weights_;
   std::vector<std::vector<Posting>> overflow_;  // per word, after its span's postings
   std::size_t overflow_postings_ = 0;
-  // Per frame, its words (to rebuild its vector): frame f's at [frame_word_offsets_[f], [f + 1]).
+  bool relayout_in_progress_ = false;
+  std::size_t moved_words_ = 0;  // 0 unless a re-layout is in progress
+  std::vector<FrameId> next_frames_;
+  std::vector<float> next_weights_;
+  // Per frame, its words (to rebuild its vector): frame f's at [frame_word_offsets_[f], [f + 1])
+  // in the concatenation of fixed-size blocks, and its direct index in a deque: one growing
+  // vector would copy all of them in the Add that outgrows it (~0.7 s at 70k KITTI frames).
+  static constexpr std::size_t kFrameWordBlockBits = 20;
   std::vector<std::uint64_t> frame_word_offsets_ = {0};
-  std::vector<WordId> frame_words_;
-  std::vector<FeatureVector> direct_index_;
+  std::vector<std::vector<WordId>> frame_word_blocks_;
+  std::deque<FeatureVector> direct_index_;
   std::size_t num_postings_ = 0;
   FrameId AddFrame(const BowVector& bow, const FeatureVector& direct_index, bool relayout);
+  // A whole re-layout at once (after loading).
   void Relayout();
-  template <ScoringType S>
+  // Starts an incremental one, the new arrays reserved for at most `reserve` postings and room.
+  void StartRelayout(std::size_t reserve);
+  // Moves words into the new layout until about `work` postings, room and words are moved (at
+  // least one word); swaps the layouts once all are.
+  void ContinueRelayout(std::size_t work);
+  // The arrays that word w's span points into.
+  const FrameId* frames_of(WordId w) const { return w < moved_words_ ? next_frames_.data() : frames_.data(); }
+  const float* weights_of(WordId w) const { return w < moved_words_ ? next_weights_.data() : weights_.data(); }
+  // kMixed: a re-layout is in progress (each word's arrays chosen as it is read).
+  template <ScoringType S, bool kMixed>
   void Accumulate(const BowVector& bow, FrameId last, double log_eps) const;
   // Query scratch: dense accumulated score per frame, all zero between queries.
   mutable std::vector<double> accumulated_;

@@ -24,6 +24,26 @@ constexpr std::uint32_t kDatabaseVersion = 1;
 // databases rarely are), and the share of all postings above which they are.
 constexpr std::size_t kMinOverflowPostings = 4096;
 constexpr std::size_t kOverflowShareDivisor = 32;
+// Work of an incremental re-layout done per Add (a unit: a posting or a spare slot written, or a
+// word visited): kRelayoutWorkPerAdd plus kRelayoutWorkPerPosting per posting the frame adds. The
+// latter bounds the postings added while a re-layout is in progress to 1/128 of its work (which
+// bounds the new arrays' size), so that it ends long before the overflow can need another (that
+// takes a growth of ~1/4, the room) and soon enough that the queries meanwhile, which read the
+// words not yet moved with their full overflow, are few: ~1000 adds at 100k KITTI frames,
+// ~1 ms each.
+constexpr std::size_t kRelayoutWorkPerAdd = 4096;
+constexpr std::size_t kRelayoutWorkPerPosting = 128;
+
+namespace {
+
+// A word's span in a new layout: its postings, a quarter more and 2 of room.
+std::uint32_t SpanCapacity(std::uint64_t count) {
+  const std::uint64_t capacity = count + count / 4 + 2;
+  if (capacity > std::numeric_limits<std::uint32_t>::max()) throw InvalidArgumentError("database: a word has too many postings");
+  return static_cast<std::uint32_t>(capacity);
+}
+
+}  // namespace
 
 Database::Database(std::shared_ptr<const Vocabulary> vocabulary, int direct_index_levels_up)
     : vocabulary_(std::move(vocabulary)), direct_index_levels_up_(direct_index_levels_up) {
@@ -42,25 +62,41 @@ FrameId Database::AddFrame(const BowVector& bow, const FeatureVector& direct_ind
   for (const BowEntry& e : bow.entries)  // checked before anything is stored: a refused frame leaves no trace
     if (e.word >= spans_.size())
       throw InvalidArgumentError("bag of words has word " + std::to_string(e.word) + " outside the vocabulary");
+  // Before this frame's postings, so that the work per posting bounds the postings added while the
+  // re-layout is in progress (see kRelayoutWorkPerPosting).
+  if (relayout_in_progress_) ContinueRelayout(kRelayoutWorkPerAdd + kRelayoutWorkPerPosting * bow.entries.size());
   const auto frame = static_cast<FrameId>(direct_index_.size());
   for (const BowEntry& e : bow.entries) {
     WordSpan& span = spans_[e.word];
     const auto weight = static_cast<float>(e.weight);
     if (span.size < span.capacity) {  // a full span stays full: the word's later postings follow in overflow_
-      frames_[span.begin + span.size] = frame;
-      weights_[span.begin + span.size] = weight;
+      const bool moved = e.word < moved_words_;
+      (moved ? next_frames_ : frames_)[span.begin + span.size] = frame;
+      (moved ? next_weights_ : weights_)[span.begin + span.size] = weight;
       ++span.size;
     } else {
       overflow_[e.word].push_back({frame, weight});
       ++overflow_postings_;
     }
-    frame_words_.push_back(e.word);
   }
-  frame_word_offsets_.push_back(frame_words_.size());
+  std::uint64_t offset = frame_word_offsets_.back();
+  for (const BowEntry& e : bow.entries) {
+    const std::size_t block = offset >> kFrameWordBlockBits;
+    if (block == frame_word_blocks_.size()) frame_word_blocks_.emplace_back().reserve(std::size_t{1} << kFrameWordBlockBits);
+    frame_word_blocks_[block].push_back(e.word);
+    ++offset;
+  }
+  frame_word_offsets_.push_back(offset);
   num_postings_ += bow.entries.size();
   direct_index_.push_back(direct_index);
   accumulated_.push_back(0.0);
-  if (relayout && overflow_postings_ > kMinOverflowPostings && overflow_postings_ * kOverflowShareDivisor > num_postings_) Relayout();
+  if (relayout && !relayout_in_progress_ && overflow_postings_ > kMinOverflowPostings &&
+      overflow_postings_ * kOverflowShareDivisor > num_postings_) {
+    // Each word gets its count at its move, a quarter more and 2: with P postings now and at most
+    // 1/128 of the work (the new size + the words) added meanwhile, the new size S satisfies
+    // S <= 1.25 (P + (S + words) / 128) + 2 words, i.e. S < 1.263 P + 2.1 words: no reallocation.
+    StartRelayout(num_postings_ + num_postings_ / 4 + num_postings_ / 64 + 3 * spans_.size());
+  }
   return frame;
 }
 
@@ -72,46 +108,62 @@ FrameId Database::Add(const std::vector<Descriptor256>& descriptors) {
 }
 
 void Database::Relayout() {
-  std::vector<WordSpan> spans(spans_.size());
   std::uint64_t total = 0;
-  for (std::size_t w = 0; w < spans.size(); ++w) {
-    const std::uint64_t count = spans_[w].size + overflow_[w].size();
-    const std::uint64_t capacity = count + count / 4 + 2;
-    if (capacity > std::numeric_limits<std::uint32_t>::max()) throw InvalidArgumentError("database: a word has too many postings");
-    spans[w].begin = total;
-    spans[w].size = static_cast<std::uint32_t>(count);
-    spans[w].capacity = static_cast<std::uint32_t>(capacity);
-    total += capacity;
-  }
+  for (std::size_t w = 0; w < spans_.size(); ++w) total += SpanCapacity(spans_[w].size + overflow_[w].size());
+  StartRelayout(total);
+  ContinueRelayout(std::numeric_limits<std::size_t>::max());
+}
+
+void Database::StartRelayout(std::size_t reserve) {
   // Filled in order, once (no zero-filling first), on huge pages where the system has them: the
-  // first-touch page faults of a few hundred MB would otherwise cost seconds on a VM.
-  std::vector<FrameId> frames;
-  std::vector<float> weights;
-  internal::ReserveHuge(&frames, total);
-  internal::ReserveHuge(&weights, total);
-  for (std::size_t w = 0; w < spans.size(); ++w) {
-    const WordSpan& from = spans_[w];
-    frames.insert(frames.end(), frames_.begin() + from.begin, frames_.begin() + from.begin + from.size);
-    weights.insert(weights.end(), weights_.begin() + from.begin, weights_.begin() + from.begin + from.size);
-    for (const Posting& p : overflow_[w]) {
-      frames.push_back(p.frame);
-      weights.push_back(p.weight);
+  // first-touch page faults of a few hundred MB would otherwise cost seconds on a VM. Reserving
+  // only maps: the pages past what is filled are never touched.
+  next_frames_.clear();
+  next_weights_.clear();
+  internal::ReserveHuge(&next_frames_, reserve);
+  internal::ReserveHuge(&next_weights_, reserve);
+  moved_words_ = 0;
+  relayout_in_progress_ = true;
+}
+
+void Database::ContinueRelayout(std::size_t work) {
+  std::size_t done = 0;
+  while (moved_words_ < spans_.size() && done < work) {
+    const std::size_t w = moved_words_;
+    const WordSpan from = spans_[w];
+    std::vector<Posting>& extra = overflow_[w];
+    const std::uint64_t count = from.size + extra.size();
+    const WordSpan to{next_frames_.size(), static_cast<std::uint32_t>(count), SpanCapacity(count)};
+    next_frames_.insert(next_frames_.end(), frames_.begin() + from.begin, frames_.begin() + from.begin + from.size);
+    next_weights_.insert(next_weights_.end(), weights_.begin() + from.begin, weights_.begin() + from.begin + from.size);
+    for (const Posting& p : extra) {
+      next_frames_.push_back(p.frame);
+      next_weights_.push_back(p.weight);
     }
-    std::vector<Posting>().swap(overflow_[w]);
-    frames.resize(spans[w].begin + spans[w].capacity);  // the spare room
-    weights.resize(frames.size());
+    overflow_postings_ -= extra.size();
+    std::vector<Posting>().swap(extra);
+    next_frames_.resize(to.begin + to.capacity);  // the spare room
+    next_weights_.resize(next_frames_.size());
+    spans_[w] = to;
+    ++moved_words_;
+    done += to.capacity + 1;
   }
-  spans_ = std::move(spans);
-  frames_ = std::move(frames);
-  weights_ = std::move(weights);
-  overflow_postings_ = 0;
+  if (moved_words_ < spans_.size()) return;
+  frames_ = std::move(next_frames_);
+  weights_ = std::move(next_weights_);
+  next_frames_ = {};
+  next_weights_ = {};
+  moved_words_ = 0;
+  relayout_in_progress_ = false;
 }
 
 std::size_t Database::inverted_index_bytes() const {
-  std::size_t bytes = frames_.capacity() * sizeof(FrameId) + weights_.capacity() * sizeof(float) +
+  // The flat arrays by size: the rest of their reserve is never touched, so not resident.
+  std::size_t bytes = (frames_.size() + next_frames_.size()) * sizeof(FrameId) + (weights_.size() + next_weights_.size()) * sizeof(float) +
                       spans_.capacity() * sizeof(WordSpan) + overflow_.capacity() * sizeof(std::vector<Posting>) +
-                      frame_word_offsets_.capacity() * sizeof(std::uint64_t) + frame_words_.capacity() * sizeof(WordId);
+                      frame_word_offsets_.capacity() * sizeof(std::uint64_t);
   for (const auto& o : overflow_) bytes += o.capacity() * sizeof(Posting);
+  for (const auto& b : frame_word_blocks_) bytes += b.capacity() * sizeof(WordId);
   return bytes;
 }
 
@@ -121,7 +173,7 @@ std::size_t Database::inverted_index_bytes() const {
 // before did, so that the scores are the same bit for bit. The spans of the next words and their
 // first postings are prefetched: a query's words are scattered over the index, and a posting
 // list is short next to the latency of its first cache miss.
-template <ScoringType S>
+template <ScoringType S, bool kMixed>
 void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) const {
   constexpr std::size_t kSpansAhead = 16, kPostingsAhead = 6, kAccumulatorsAhead = 8;
   double* acc = accumulated_.data();
@@ -130,31 +182,39 @@ void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) co
   const WordSpan* spans = spans_.data();
   const FrameId* frames = frames_.data();
   const float* weights = weights_.data();
+  const FrameId* next_frames = next_frames_.data();
+  const float* next_weights = next_weights_.data();
+  const std::size_t moved = moved_words_;
   for (std::size_t i = 0; i < n; ++i) {
     if (i + kSpansAhead < n && entries[i + kSpansAhead].word < words) __builtin_prefetch(spans + entries[i + kSpansAhead].word);
     if (i + kPostingsAhead < n && entries[i + kPostingsAhead].word < words) {
-      const std::uint64_t b = spans[entries[i + kPostingsAhead].word].begin;
-      __builtin_prefetch(frames + b);
-      __builtin_prefetch(weights + b);
+      const WordId ahead = entries[i + kPostingsAhead].word;
+      const std::uint64_t b = spans[ahead].begin;
+      const bool ahead_moved = kMixed && ahead < moved;
+      __builtin_prefetch((ahead_moved ? next_frames : frames) + b);
+      __builtin_prefetch((ahead_moved ? next_weights : weights) + b);
     }
     const BowEntry& e = entries[i];
     if (e.word >= words) continue;
     const double q = e.weight;
     if (q <= 0.0) continue;
+    const bool in_next = kMixed && e.word < moved;
+    const FrameId* frames_w = in_next ? next_frames : frames;
+    const float* weights_w = in_next ? next_weights : weights;
     const WordSpan span = spans[e.word];
     std::uint64_t end = span.begin + span.size;
     // Postings are in frame order: those past `last` (the query's dislocal window, usually) are
     // at the end, cut off before the loop so that it runs without a check.
-    const bool past_last = span.size > 0 && frames[end - 1] > last;
-    while (end > span.begin && frames[end - 1] > last) --end;
+    const bool past_last = span.size > 0 && frames_w[end - 1] > last;
+    while (end > span.begin && frames_w[end - 1] > last) --end;
     // The frames' accumulators are scattered over the array (a cache miss each once it outgrows
     // the cache): prefetched a few postings ahead.
     std::uint64_t j = span.begin;
     for (; j + kAccumulatorsAhead < end; ++j) {
-      __builtin_prefetch(acc + frames[j + kAccumulatorsAhead], 1);
-      acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
+      __builtin_prefetch(acc + frames_w[j + kAccumulatorsAhead], 1);
+      acc[frames_w[j]] += internal::PostingTerm<S>(q, weights_w[j], log_eps);
     }
-    for (; j < end; ++j) acc[frames[j]] += internal::PostingTerm<S>(q, weights[j], log_eps);
+    for (; j < end; ++j) acc[frames_w[j]] += internal::PostingTerm<S>(q, weights_w[j], log_eps);
     if (past_last || span.size < span.capacity) continue;  // the overflow is past `last`, or empty
     for (const Posting& p : overflow_[e.word]) {
       if (p.frame > last) break;
@@ -168,7 +228,10 @@ std::vector<QueryResult> Database::Query(const BowVector& bow, int max_results, 
   const auto last = static_cast<FrameId>(std::min<std::int64_t>(max_frame, static_cast<std::int64_t>(size()) - 1));
   const ScoringType scoring = vocabulary_->scoring();
   const double log_eps = std::log(std::numeric_limits<double>::epsilon());
-  internal::WithScoring(scoring, [&](auto s) { Accumulate<decltype(s)::value>(bow, last, log_eps); });
+  internal::WithScoring(scoring, [&](auto s) {
+    if (relayout_in_progress_) Accumulate<decltype(s)::value, true>(bow, last, log_eps);
+    else Accumulate<decltype(s)::value, false>(bow, last, log_eps);
+  });
   const double kl_constant = internal::KlConstant(scoring, bow, log_eps);
   // Every term above is non-zero for positive weights, so a zero sum means "no shared word".
   // The best max_results frames: a heap, worst kept on top, ordered as internal::BestResults
@@ -214,13 +277,13 @@ BowVector Database::bow(FrameId frame) const {
   if (frame >= size()) throw std::out_of_range("Database::bow: frame " + std::to_string(frame) + " is not in the database");
   BowVector bow;
   for (std::uint64_t i = frame_word_offsets_[frame]; i < frame_word_offsets_[frame + 1]; ++i) {
-    const WordId w = frame_words_[i];
+    const WordId w = frame_word_blocks_[i >> kFrameWordBlockBits][i & ((std::uint64_t{1} << kFrameWordBlockBits) - 1)];
     const WordSpan& span = spans_[w];
-    const FrameId* begin = frames_.data() + span.begin;
+    const FrameId* begin = frames_of(w) + span.begin;
     const FrameId* end = begin + span.size;
     float weight;
     if (span.size > 0 && end[-1] >= frame) {
-      weight = weights_[static_cast<std::size_t>(std::lower_bound(begin, end, frame) - frames_.data())];
+      weight = weights_of(w)[std::lower_bound(begin, end, frame) - frames_of(w)];
     } else {
       const auto& list = overflow_[w];
       weight = std::lower_bound(list.begin(), list.end(), frame, [](const Posting& p, FrameId f) { return p.frame < f; })->weight;
