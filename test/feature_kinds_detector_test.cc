@@ -105,7 +105,9 @@ TEST_P(DirectIndexOfKind, GroupsAreTheWordsAndTheirAncestors) {
       if (groups[0][a] < 0 || groups[0][b] < 0) continue;
       EXPECT_EQ(word(a) == word(b), groups[0][a] == groups[0][b]) << a << " " << b;
       for (int up = 1; up < 3; ++up)
-        if (groups[up - 1][a] == groups[up - 1][b]) EXPECT_EQ(groups[up][a], groups[up][b]) << "level " << up;
+        if (groups[up - 1][a] == groups[up - 1][b]) {
+          EXPECT_EQ(groups[up][a], groups[up][b]) << "level " << up;
+        }
     }
   // Two levels up on a 3-level tree of branching 4: at most 4 groups (the root's children).
   std::set<int> top(groups[2].begin(), groups[2].end());
@@ -325,9 +327,11 @@ TEST(FeatureKindsDetector, SiftLoopsOnTheDemoAreTrueLoops) {
   const DetectionMetrics m = Evaluate(loops, static_cast<int>(Sift().features.size()), gt);
   // Every loop the metrics count (the frames >= min_gap_s apart; nearer ones are ignored by the
   // contract: the road ahead) is at the right place: no false loop beyond the next-lane band (6 m).
-  for (const auto& [q, match] : loops)
-    if (test::Demo().dataset.frame(q).timestamp_s - test::Demo().dataset.frame(match).timestamp_s >= GroundTruthOptions{}.min_gap_s)
+  for (const auto& [q, match] : loops) {
+    if (test::Demo().dataset.frame(q).timestamp_s - test::Demo().dataset.frame(match).timestamp_s >= GroundTruthOptions{}.min_gap_s) {
       EXPECT_LT((test::Demo().dataset.frame(q).position - test::Demo().dataset.frame(match).position).norm(), 6.0) << q << " -> " << match;
+    }
+  }
   EXPECT_GE(m.tp, 15) << "recall " << m.recall;
   EXPECT_GE(with_pose, m.tp / 2);
   EXPECT_GE(rotation_within_3deg, with_pose * 8 / 10);
@@ -358,7 +362,9 @@ TEST(FeatureKindsDetector, CheckpointOfSiftFeaturesResumesIdentically) {
       loops += r.status == DetectionStatus::kLoop;
     }
     EXPECT_EQ(resumed.features(5).floats, Sift().features[5].floats);
-    if (store) EXPECT_GT(loops + static_cast<int>(first.loops().size()), 0);
+    if (store) {
+      EXPECT_GT(loops + static_cast<int>(first.loops().size()), 0);
+    }
     // Into an index over another vocabulary: refused.
     DescriptorVocabularyOptions vo;
     vo.branching = 10;
