@@ -44,6 +44,8 @@ enum class FeatureType { kOrb, kBrisk, kAkaze, kSift, kOnnx };
 std::string ToString(FeatureType type);  // "orb", "brisk", "akaze", "sift", "onnx"
 // Parses the names above (case-insensitive); InvalidArgumentError listing them.
 FeatureType ParseFeatureType(const std::string& name);
+// The descriptor kind a feature type extracts (onnx: kLearned).
+DescriptorKind KindOf(FeatureType type);
 
 // Output layout of an ONNX feature network.
 enum class OnnxLayout {

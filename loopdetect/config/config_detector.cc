@@ -6,12 +6,20 @@
 
 namespace loopdetect {
 
-void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name) {
+namespace {
+
+void CheckDirectIndexLevel(const RunConfig& config, int vocabulary_levels, const std::string& vocabulary_name) {
   const int levels_up = config.detector.direct_index_levels_up;
-  if (levels_up < vocabulary.levels()) return;
+  if (levels_up < vocabulary_levels) return;
   throw ConfigError(vocabulary_name, {"detector.direct_index_levels_up: " + std::to_string(levels_up) +
-                                          " levels up does not fit this vocabulary of " + std::to_string(vocabulary.levels()) +
-                                          " levels (must be 0.." + std::to_string(vocabulary.levels() - 1) + ")"});
+                                          " levels up does not fit this vocabulary of " + std::to_string(vocabulary_levels) +
+                                          " levels (must be 0.." + std::to_string(vocabulary_levels - 1) + ")"});
+}
+
+}  // namespace
+
+void CheckDirectIndexLevel(const RunConfig& config, const Vocabulary& vocabulary, const std::string& vocabulary_name) {
+  CheckDirectIndexLevel(config, vocabulary.levels(), vocabulary_name);
 }
 
 std::shared_ptr<const Vocabulary> LoadConfigVocabulary(const RunConfig& config) {
@@ -57,17 +65,11 @@ std::unique_ptr<PlaceIndex> MakeConfigDescriptorIndex(const RunConfig& config, c
   if (config.index.method != IndexMethod::kVocabularyTree)
     throw ConfigError(vocabulary_name, {"index.method: " + ToString(config.index.method) + " indexes 256-bit ORB descriptors; features.type " +
                                             config.feature_type + " needs vocabulary_tree"});
-  const FeatureType type = ParseFeatureType(config.feature_type);
-  const DescriptorKind expected = type == FeatureType::kBrisk ? DescriptorKind::kBrisk
-                                  : type == FeatureType::kAkaze ? DescriptorKind::kAkaze
-                                  : type == FeatureType::kSift  ? DescriptorKind::kSift
-                                                                : DescriptorKind::kLearned;
+  const DescriptorKind expected = KindOf(ParseFeatureType(config.feature_type));
   if (vocabulary->kind() != expected)
     throw ConfigError(vocabulary_name, {"features.type: the vocabulary is for " + DescribeKind(vocabulary->kind(), vocabulary->width()) +
                                             " descriptors, but " + config.feature_type + " gives " + ToString(expected) + " descriptors"});
-  if (config.detector.direct_index_levels_up >= vocabulary->levels())
-    throw ConfigError(vocabulary_name, {"detector.direct_index_levels_up: " + std::to_string(config.detector.direct_index_levels_up) +
-                                            " levels up does not fit this vocabulary of " + std::to_string(vocabulary->levels()) + " levels"});
+  CheckDirectIndexLevel(config, vocabulary->levels(), vocabulary_name);
   return std::make_unique<DescriptorTreeIndex>(vocabulary, config.detector.direct_index_levels_up);
 }
 

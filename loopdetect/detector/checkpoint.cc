@@ -12,6 +12,7 @@
 #include "loopdetect/detector/loop_detector_impl.h"
 #include "loopdetect/detector/options_record.h"
 #include "loopdetect/errors.h"
+#include "loopdetect/verification/matching.h"
 #include "loopdetect/vocabulary_tree_index.h"
 
 namespace loopdetect {
@@ -177,12 +178,7 @@ internal::OptionRecord ReadOptionRecord(internal::BinaryReader* in) {
 // What a checkpoint without features keeps of each frame's: every byte of keypoints and
 // descriptors, hashed.
 std::uint64_t FeatureHash(const Features& f) {
-  std::uint64_t k = internal::Hash64(f.keypoints.data(), f.keypoints.size() * sizeof(Keypoint));
-  if (!f.orb()) {
-    k = internal::Hash64(f.binary.data(), f.binary.size(), k ^ (static_cast<std::uint64_t>(f.kind) << 32 | static_cast<std::uint32_t>(f.width)));
-    return internal::Hash64(f.floats.data(), f.floats.size() * sizeof(float), k);
-  }
-  return internal::Hash64(f.descriptors.data(), f.descriptors.size() * sizeof(Descriptor256), k);
+  return DescriptorHash(f, internal::Hash64(f.keypoints.data(), f.keypoints.size() * sizeof(Keypoint)));
 }
 
 }  // namespace
@@ -306,8 +302,6 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
       } else {
         features.floats = in.GetVector<float>();
       }
-      if (!features.orb() && (IsBinary(features.kind) ? features.binary.size() % features.row_bytes() : features.floats.size() % features.width) != 0)
-        in.Fail("frame " + std::to_string(f) + ": descriptors are not whole rows");
     } else {
       const auto count = in.Get<std::uint64_t>();
       const auto hash = in.Get<std::uint64_t>();
@@ -319,7 +313,11 @@ LoopDetector LoopDetector::Load(const std::string& path, std::unique_ptr<PlaceIn
     }
     features.image_width = width;
     features.image_height = height;
-    if (features.keypoints.size() != features.size()) in.Fail("frame " + std::to_string(f) + ": keypoints and descriptors differ in number");
+    try {
+      internal::ValidateFeatures(features, "frame " + std::to_string(f));
+    } catch (const InvalidArgumentError& e) {
+      in.Fail(e.what());
+    }
     for (std::uint32_t i : d.index->Groups(static_cast<FrameId>(f)).feature_indices)
       if (i >= features.size()) in.Fail("frame " + std::to_string(f) + ": direct index names a missing feature");
     d.frame_features.push_back(std::move(features));

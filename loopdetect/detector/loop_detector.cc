@@ -278,10 +278,11 @@ IndexedFrame LoopDetector::Impl::CachedDescribe(const Features& features) const 
   return described;
 }
 
-std::uint64_t DescriptorHash(const Features& features) {
-  if (features.orb()) return internal::Hash64(features.descriptors.data(), features.descriptors.size() * sizeof(Descriptor256));
-  const std::uint64_t h = internal::Hash64(features.binary.data(), features.binary.size());
-  return internal::Hash64(features.floats.data(), features.floats.size() * sizeof(float), h ^ static_cast<std::uint64_t>(features.kind));
+std::uint64_t DescriptorHash(const Features& features, std::uint64_t seed) {
+  if (features.orb()) return internal::Hash64(features.descriptors.data(), features.descriptors.size() * sizeof(Descriptor256), seed);
+  const std::uint64_t kind = static_cast<std::uint64_t>(features.kind) << 32 | static_cast<std::uint32_t>(features.width);
+  const std::uint64_t h = internal::Hash64(features.binary.data(), features.binary.size(), seed ^ kind);
+  return internal::Hash64(features.floats.data(), features.floats.size() * sizeof(float), h);
 }
 
 std::shared_ptr<ReplayCache> MakeReplayCache() { return std::make_shared<ReplayCache>(); }
@@ -353,9 +354,6 @@ void LoopDetector::Impl::CheckFrame(const Features& features, double timestamp_s
                                     const std::optional<OdometryPose>& pose) const {
   if (pose && !internal::IsValidOdometryPose(*pose))
     throw InvalidArgumentError("odometry pose must be finite with a unit quaternion");
-  if (features.keypoints.size() != features.size() || (!features.orb() && !features.descriptors.empty()))
-    throw InvalidArgumentError("Features with " + std::to_string(features.keypoints.size()) + " keypoints and " +
-                               std::to_string(features.size()) + " " + DescribeKind(features.kind, features.width) + " descriptors");
   internal::ValidateFeatures(features, "Features");
   if (!timestamps.empty() && !(timestamp_s >= timestamps.back()))
     throw InvalidArgumentError("timestamp " + std::to_string(timestamp_s) + " s is before the previous frame's (" +

@@ -42,6 +42,7 @@ class ReplayCache {
   std::size_t misses = 0;
 };
 
-std::uint64_t DescriptorHash(const Features& features);
+// Every byte of the frame's descriptor rows (and, for kinds other than ORB, the kind and width).
+std::uint64_t DescriptorHash(const Features& features, std::uint64_t seed = 0);
 
 }  // namespace loopdetect

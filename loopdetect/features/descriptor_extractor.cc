@@ -34,6 +34,17 @@ std::string DescribeKind(DescriptorKind kind, int width) {
   return ToString(kind) + " (" + std::to_string(width) + (IsBinary(kind) ? "-bit binary)" : " float)");
 }
 
+DescriptorKind KindOf(FeatureType type) {
+  switch (type) {
+    case FeatureType::kOrb: return DescriptorKind::kOrb;
+    case FeatureType::kBrisk: return DescriptorKind::kBrisk;
+    case FeatureType::kAkaze: return DescriptorKind::kAkaze;
+    case FeatureType::kSift: return DescriptorKind::kSift;
+    case FeatureType::kOnnx: return DescriptorKind::kLearned;
+  }
+  return DescriptorKind::kLearned;
+}
+
 Features ToFeatures(DescriptorSet set) {
   const std::size_t rows = set.binary() ? (set.width > 0 ? set.bytes.size() / static_cast<std::size_t>(set.row_bytes()) : 0)
                                         : (set.width > 0 ? set.floats.size() / static_cast<std::size_t>(set.width) : 0);
@@ -248,6 +259,7 @@ struct DescriptorExtractor::Impl {
 DescriptorExtractor::DescriptorExtractor(const DescriptorExtractorOptions& options) : impl_(std::make_unique<Impl>()) {
   options.Check();
   impl_->options = options;
+  impl_->kind = KindOf(options.type);
   if (options.clahe) impl_->clahe = cv::createCLAHE(options.clahe_clip_limit, cv::Size(options.clahe_tiles, options.clahe_tiles));
   switch (options.type) {
     case FeatureType::kOrb: {
@@ -255,20 +267,16 @@ DescriptorExtractor::DescriptorExtractor(const DescriptorExtractorOptions& optio
       orb.num_features = options.num_features;
       orb.clahe = false;  // equalised here, like every type
       impl_->orb = std::make_unique<FeatureExtractor>(orb);
-      impl_->kind = DescriptorKind::kOrb;
       break;
     }
     case FeatureType::kBrisk:
       impl_->detector = cv::BRISK::create();
-      impl_->kind = DescriptorKind::kBrisk;
       break;
     case FeatureType::kAkaze:
       impl_->detector = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_MLDB, 0, 3);
-      impl_->kind = DescriptorKind::kAkaze;
       break;
     case FeatureType::kSift:
       impl_->detector = cv::SIFT::create(options.num_features);
-      impl_->kind = DescriptorKind::kSift;
       break;
     case FeatureType::kOnnx: {
       std::error_code ec;
@@ -280,7 +288,6 @@ DescriptorExtractor::DescriptorExtractor(const DescriptorExtractorOptions& optio
       }
       if (impl_->net.empty()) throw FormatError(options.model + ": OpenCV read an empty network");
       impl_->output_names = impl_->net.getUnconnectedOutLayersNames();
-      impl_->kind = DescriptorKind::kLearned;
       break;
     }
   }

@@ -83,16 +83,14 @@ std::string DescriptorTreeIndex::Description() const {
 }
 
 IndexedFrame DescriptorTreeIndex::Describe(const std::vector<Descriptor256>& descriptors) const {
-  Features f;
-  f.descriptors = descriptors;
-  return DescribeFeatures(f);
+  if (descriptors.empty()) return {};
+  throw InvalidArgumentError("the vocabulary is for " + DescribeKind(vocabulary_->kind(), vocabulary_->width()) +
+                             " descriptors, got orb (256-bit binary) descriptors");
 }
 
 IndexedFrame DescriptorTreeIndex::DescribeFeatures(const Features& features) const {
   IndexedFrame frame;
-  if (features.empty()) return frame;
-  vocabulary_->CheckKind(features.kind, features.width);
-  vocabulary_->Transform(features, direct_index_levels_up_, &frame.bow, &frame.groups);
+  vocabulary_->Transform(features, direct_index_levels_up_, &frame.bow, &frame.groups);  // checks the kind
   return frame;
 }
 
