@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -209,9 +210,15 @@ struct LocaliseOutcome {
   std::vector<double> loop_distances;  // |query - match| of the loops of the second drive, metres
   int too_far = 0;                     // second-drive frames rejected as too far
   int first_drive_loops = 0;
+  int odometry_mismatches = 0;  // second-drive frames whose own odometry disagrees with the old frames'
+  // Largest |reported loop_distance - true distance to the old path| over loops and too-far frames
+  // (with odometry: metres of the odometry, which is 1 % long).
+  double max_distance_error_m = 0.0;
 };
 
-LocaliseOutcome Localise(double second_drive_x, bool with_odometry) {
+// `odometry_jump_m`: the second drive's odometry is moved that far further along x (a gross
+// odometry error, or a look-alike place).
+LocaliseOutcome Localise(double second_drive_x, bool with_odometry, double odometry_jump_m = 0.0) {
   LoopDetectorOptions options;
   options.mode = DetectorMode::kLocalise;
   const Street street = MakeStreet(7);
@@ -226,21 +233,29 @@ LocaliseOutcome Localise(double second_drive_x, bool with_odometry) {
   LoopDetector detector = DetectorFor(frames, options);
   const Eigen::Quaterniond drift_rotation(Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()));
   LocaliseOutcome out;
+  auto time_of = [](std::size_t f) { return f > 50 ? 100.0 + static_cast<double>(f - 51) : static_cast<double>(f); };
   for (std::size_t f = 0; f < frames.size(); ++f) {
     const bool second = f > 50;
-    const double t = second ? 100.0 + static_cast<double>(f - 51) : static_cast<double>(f);
+    const double t = time_of(f);
     std::optional<OdometryPose> odometry;
     if (with_odometry) {
-      odometry = OdometryPose{drift_rotation, drift_rotation * (1.01 * centres[f]) + Eigen::Vector3d(0.02 * t, 0.0, 0.0)};
+      odometry = OdometryPose{drift_rotation, drift_rotation * (1.01 * centres[f]) +
+                                                  Eigen::Vector3d(0.02 * t + (second ? odometry_jump_m : 0.0), 0.0, 0.0)};
     }
     const DetectionResult r = detector.Process(frames[f], t, odometry);
     if (r.status == DetectionStatus::kLoop && !second) ++out.first_drive_loops;
     if (r.status == DetectionStatus::kLoop && second)
       out.loop_distances.push_back((centres[f] - centres[static_cast<std::size_t>(r.match)]).norm());
     if (r.status == DetectionStatus::kTooFar && second) ++out.too_far;
+    if (r.status == DetectionStatus::kOdometryMismatch && second) ++out.odometry_mismatches;
     if (r.status == DetectionStatus::kLoop || r.status == DetectionStatus::kTooFar) {
       EXPECT_EQ(r.localisation_metric, with_odometry);
       EXPECT_GE(r.localisation_views, 2);
+      // The true distance to the old path: the first drive's frames older than dislocal_s (2 s).
+      double truth = std::numeric_limits<double>::infinity();
+      for (std::size_t j = 0; j <= 50; ++j)
+        if (time_of(j) < t - 2.0) truth = std::min(truth, (centres[f] - centres[j]).norm());
+      if (with_odometry) out.max_distance_error_m = std::max(out.max_distance_error_m, std::abs(r.loop_distance - truth));
     }
   }
   return out;
@@ -252,8 +267,15 @@ TEST(Localise, TheSameLaneMatchesTheOldFrameAtTheQuerysPosition) {
     ASSERT_GE(o.loop_distances.size(), 20u) << odometry;
     for (double d : o.loop_distances) EXPECT_LE(d, 1.0) << odometry;
     EXPECT_EQ(o.too_far, 0) << odometry;
-    // Frames a few seconds old see the same street from behind: the old path never reaches the query.
-    EXPECT_EQ(o.first_drive_loops, 0) << odometry;
+    // Without odometry, frames a few seconds old see the same street from behind and the old path
+    // never reaches the query. With odometry the query is put in metres ahead of them: loops of
+    // the recent past (2-4 m behind, outside dislocal_s) are reported at their true distance
+    // (the ground truth's min_gap_s ignores them).
+    if (odometry) {
+      EXPECT_LE(o.max_distance_error_m, 0.1 + 0.01 * 4.0);
+    } else {
+      EXPECT_EQ(o.first_drive_loops, 0);
+    }
   }
 }
 
@@ -261,9 +283,27 @@ TEST(Localise, WithOdometryALaneFiveMetresBesideIsTooFarAndTwoAndAHalfIsALoop) {
   const LocaliseOutcome far = Localise(5.0, true);
   EXPECT_TRUE(far.loop_distances.empty());
   EXPECT_GE(far.too_far, 10);
+  // The test odometry's sideways drift (0.02 m per metre) turns an old pair's baseline 1.1 degrees
+  // against its orientations, which bends the triangulated street: 0.5 m at 5 m beside (0.16 m
+  // without that drift).
+  EXPECT_LE(far.max_distance_error_m, 0.6);
   const LocaliseOutcome near = Localise(2.5, true);
   ASSERT_GE(near.loop_distances.size(), 10u);
   for (double d : near.loop_distances) EXPECT_LE(d, 2.5 + 1.0);  // beside the query, within a frame
+}
+
+// The same lane, but the second drive's own odometry 40 m off: the old frames' points put the
+// query beside frame i while its odometry puts it 40 m away. The odometry travels about 120 m from
+// the match to the query (the rest of the first drive, the jump back to the start, the second
+// drive so far), so the bound is 4 m + 5 % of that, about 10 m: every loop is refused; a 2 m jump
+// stays within it (the loops hold).
+TEST(Localise, AQueryWhoseOwnOdometryDisagreesIsAnOdometryMismatch) {
+  const LocaliseOutcome off = Localise(0.0, true, 40.0);
+  EXPECT_TRUE(off.loop_distances.empty());
+  EXPECT_GE(off.odometry_mismatches, 20);
+  const LocaliseOutcome near = Localise(0.0, true, 2.0);
+  EXPECT_GE(near.loop_distances.size(), 20u);
+  EXPECT_EQ(near.odometry_mismatches, 0);
 }
 
 }  // namespace

@@ -52,6 +52,10 @@ enum class DetectionStatus {
   kNotLocalised,            // verified, but fewer than two old views agree on where the query is
   kTooFar,                  // localised farther than max_loop_distance_m from the old frame (odometry scale)
   kNotQueried,              // added with AddKeyframe(): in the database, never queried
+  // DetectorMode::kLocalise with odometry: localised within max_loop_distance_m, but the query's
+  // own odometry puts it farther from there than odometry_max_drift allows (a place that looks
+  // like another: repeated facades).
+  kOdometryMismatch,
 };
 const char* ToString(DetectionStatus status);  // "loop", "close_matches_only", ...
 
@@ -59,10 +63,13 @@ const char* ToString(DetectionStatus status);  // "loop", "close_matches_only", 
 enum class DetectorMode {
   // DLoopDetector's decision chain (islands, temporal consistency, one verification).
   kDLoopDetector,
-  // The same chain up to the verified candidate, then: where is the query on the old path? The
-  // candidate and old frames around it are verified with the pose; their rays to the query camera
-  // meet at its position (path_localisation.h), the match becomes the old frame nearest to it,
-  // and with odometry (locally metric) a loop farther than max_loop_distance_m is rejected.
+  // The same chain up to the verified candidate, then: where is the query on the old path? With
+  // odometry (locally metric) the points the candidate shares with its neighbours are
+  // triangulated with their odometry poses and the query's absolute pose against them puts it in
+  // metres; a loop farther than max_loop_distance_m from the nearest old frame is rejected.
+  // Without odometry the candidate and old frames around it are verified with the pose and their
+  // rays to the query camera meet at its position (path_localisation.h). The match becomes the
+  // old frame nearest to it.
   kLocalise,
 };
 DetectorMode ParseDetectorMode(const std::string& name);  // "dloopdetector", "localise"
@@ -82,10 +89,17 @@ struct LoopDetectorOptions {
   // old frame is rejected (kTooFar), metres. Also the spacing of the old frames verified around
   // the candidate: about half of it before and after, so that they bracket a query within it.
   double max_loop_distance_m = 4.0;
+  // kLocalise with odometry: the gap between where the old frames' points put the query and where
+  // its own odometry does is the odometry's drift between the two passes; a loop whose gap exceeds
+  // max_loop_distance_m + this fraction of the distance the odometry travelled between the match
+  // and the query is kOdometryMismatch (0.05 = 5 %, five times a typical visual odometry's drift;
+  // 0 disables the check). The detector never reads a ground truth: this compares the odometry
+  // with itself.
+  double odometry_max_drift = 0.05;
   // kLocalise without odometry: the old frames verified around the candidate are this many frames
   // before and after it (the old path's own spacing is the unit of the localisation).
   int localisation_step_frames = 3;
-  // kLocalise: an old view agrees with a position when its bearing points within this angle of it,
+  // kLocalise without odometry: an old view agrees with a position when its bearing points within this angle of it,
   // degrees (the five-point pose's direction is good to 1-2 degrees; a bas-relief misreading is
   // off by tens).
   double localisation_max_ray_error_deg = 5.0;
@@ -206,7 +220,10 @@ struct DetectionResult {
   double inlier_flow_px = -1.0;  // median image motion of the inliers, pixels (-1: not verified)
   // kLocalise: the localisation of the query on the old path (distance and offset are metres with
   // odometry, old-frame steps (localisation_step_frames = 1) without; -1 when not localised).
-  int localisation_views = 0;          // old views whose rays agree on the query's position
+  // Old views that localise the query: without odometry, those whose rays agree on its position;
+  // with odometry, the candidate and the neighbours whose points (triangulated with it) its pose
+  // explains.
+  int localisation_views = 0;
   bool localisation_metric = false;    // distances in metres (odometry) rather than old-frame steps
   double loop_distance = -1.0;         // from the query to the match (the nearest old frame)
   double path_offset = -1.0;           // from the query to the old path (lateral offset beside it)

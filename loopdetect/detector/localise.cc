@@ -1,17 +1,21 @@
-// DetectorMode::kLocalise: where is the query on the old path? The verified candidate and the old
-// frames before and after it are verified against the query with the pose; each gives the
-// direction from its camera to the query camera. Placed in one frame (the odometry's, which is
-// locally metric, or without odometry the candidate camera's, with the old frames' own relative
-// poses and their spacing as the unit), the rays meet at the query's position; the match becomes
-// the old frame nearest to it.
+// DetectorMode::kLocalise: where is the query on the old path? With odometry (locally metric), the
+// points the candidate shares with the old frames before and after it are triangulated with their
+// odometry poses, and the query's absolute pose against them puts it in metres beside the old
+// path. Without odometry, the candidate and its neighbours are verified against the query with
+// the pose; each gives the direction from its camera to the query camera, and placed in the
+// candidate camera's frame (the old frames' own relative poses, their spacing as the unit) the
+// rays meet at the query's position. Either way the match becomes the old frame nearest to it.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
+#include <map>
 #include <utility>
 #include <vector>
 
 #include "loopdetect/detector/loop_detector_impl.h"
 #include "loopdetect/detector/path_localisation.h"
+#include "loopdetect/verification/absolute_pose.h"
 
 namespace loopdetect {
 namespace {
@@ -27,50 +31,124 @@ constexpr int kMaxStepFrames = 50;
 constexpr int kMaxExtensions = 8;
 // Bisections of a bracket: 3 narrow 8 frames to 1.
 constexpr int kMaxBisections = 3;
+// The query's absolute pose against the old frames' points: an inlier reprojects within 3 px (the
+// points carry the old pair's own 2 px of error), and 12 inliers (the fundamental matrix's
+// minimum, DLoopDetector's) make it.
+constexpr double kStructureThresholdPx = 3.0;
+constexpr int kStructureMinInliers = 12;
+
+internal::CameraPose PoseOf(const OdometryPose& odometry) {
+  internal::CameraPose pose;
+  pose.rotation = odometry.rotation.toRotationMatrix();
+  pose.centre = odometry.centre;
+  return pose;
+}
+
+Eigen::Vector2d Pixel(const Keypoint& k) { return Eigen::Vector2d(k.x, k.y); }
 
 }  // namespace
 
-const GeometricVerificationResult& LoopDetector::Impl::VerifyOldPair(FrameId a, FrameId b) const {
-  const auto key = std::make_pair(a, b);
+const GeometricVerificationResult& LoopDetector::Impl::VerifyOldPair(FrameId a, FrameId b, bool pose) const {
+  const auto key = std::make_tuple(a, b, pose);
   auto it = old_pairs.find(key);
   if (it != old_pairs.end()) return it->second;
   // Memo bounded: a loop segment moves forward, so the oldest entries are the stale ones.
   if (old_pairs.size() > 4096) old_pairs.clear();
-  return old_pairs
-      .emplace(key, walk_verifier.Verify(frame_features[a], index->Groups(a), frame_features[b], index->Groups(b), intrinsics))
+  const std::optional<CameraIntrinsics> k = pose ? intrinsics : std::nullopt;
+  return old_pairs.emplace(key, walk_verifier.Verify(frame_features[a], index->Groups(a), frame_features[b], index->Groups(b), k))
       .first->second;
 }
 
-void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& features,
-                                  DetectionResult* r) const {
-  const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
-  auto has_odometry = [&](std::int64_t f) { return odometry[static_cast<std::size_t>(f)].has_value(); };
-  auto centre_of = [&](std::int64_t f) { return odometry[static_cast<std::size_t>(f)]->centre; };
+internal::RayIntersection LoopDetector::Impl::LocaliseByStructure(const IndexedFrame& query, const Features& features,
+                                                                  const std::vector<std::int64_t>& old,
+                                                                  DetectionResult* r) const {
   const std::int64_t candidate = r->candidate;
-  const bool metric = has_odometry(candidate);
-  // The next old frame from f in `direction`: half a loop distance away along the old path with
-  // odometry, localisation_step_frames without; f itself when there is none.
-  auto step = [&](std::int64_t f, int direction) {
-    if (!metric) return std::max<std::int64_t>(0, std::min<std::int64_t>(last, f + direction * options.localisation_step_frames));
-    std::int64_t g = f;
-    for (int k = 0; k < kMaxStepFrames; ++k) {
-      const std::int64_t next = g + direction;
-      if (next < 0 || next > last || !has_odometry(next)) break;
-      g = next;
-      if ((centre_of(g) - centre_of(f)).norm() >= 0.5 * options.max_loop_distance_m) break;
-    }
-    return g;
+  auto pose_of = [&](std::int64_t f) { return PoseOf(*odometry[static_cast<std::size_t>(f)]); };
+  auto keypoint = [&](std::int64_t f, int i) { return Pixel(frame_features[static_cast<std::size_t>(f)].keypoints[static_cast<std::size_t>(i)]); };
+  // Points the old frames share, triangulated with their odometry poses (locally metric: over the
+  // few metres between them the drift is millimetres), indexed by the keypoint of each old frame
+  // that sees them.
+  struct OldPoint {
+    Eigen::Vector3d x;
+    std::int64_t a, b;  // the old frames it was triangulated from
   };
-  // Old frame f as a view in one frame: the odometry's world frame, or without odometry the
-  // candidate camera's, f at |f - candidate| steps (constant speed over a few steps) in the
-  // direction its own verification against the candidate gives. Nothing when f does not verify.
-  // Both cameras ride on the road: the localisation is in the ground plane (orthogonal to the
-  // candidate camera's up axis, -y in the camera convention). A bearing's vertical part is noise
-  // at these baselines (the translation direction is weakest across the facades' rows), and the
-  // heights of the old frames do not tell where along the road the query is.
-  const Eigen::Vector3d up = metric ? Eigen::Vector3d(odometry[static_cast<std::size_t>(candidate)]->rotation * -Eigen::Vector3d::UnitY())
-                                    : Eigen::Vector3d(-Eigen::Vector3d::UnitY());
-  auto flat = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d { return x - x.dot(up) * up; };
+  std::map<std::pair<std::int64_t, int>, OldPoint> points;
+  const internal::TriangulationOptions triangulation;
+  // Every pair of old frames, the widest baseline first (its points are the better determined;
+  // a keypoint keeps the first point it gets).
+  std::vector<std::pair<std::int64_t, std::int64_t>> pairs;
+  for (std::size_t i = 0; i < old.size(); ++i)
+    for (std::size_t j = i + 1; j < old.size(); ++j) pairs.emplace_back(old[i], old[j]);
+  auto baseline = [&](const std::pair<std::int64_t, std::int64_t>& p) { return (pose_of(p.first).centre - pose_of(p.second).centre).norm(); };
+  std::stable_sort(pairs.begin(), pairs.end(), [&](const auto& x, const auto& y) { return baseline(x) > baseline(y); });
+  for (const auto& [a, b] : pairs) {
+    const GeometricVerificationResult& pair = VerifyOldPair(static_cast<FrameId>(a), static_cast<FrameId>(b), false);
+    if (!pair.verified) continue;
+    for (const FeatureMatch& m : pair.inliers) {
+      const std::optional<Eigen::Vector3d> x =
+          internal::Triangulate(*intrinsics, pose_of(a), keypoint(a, m.query_index), pose_of(b), keypoint(b, m.match_index), triangulation);
+      if (!x) continue;
+      points.emplace(std::make_pair(a, m.query_index), OldPoint{*x, a, b});
+      points.emplace(std::make_pair(b, m.match_index), OldPoint{*x, a, b});
+    }
+  }
+  // The query's keypoints matched to those points (through the candidate's verification, then the
+  // neighbours'); a query keypoint counts once.
+  std::vector<Eigen::Vector3d> world;
+  std::vector<Eigen::Vector2d> pixels;
+  std::vector<std::pair<std::int64_t, std::int64_t>> seen_by;
+  std::vector<bool> used(features.keypoints.size(), false);
+  auto add = [&](std::int64_t f, const std::vector<FeatureMatch>& inliers) {
+    for (const FeatureMatch& m : inliers) {
+      auto it = points.find(std::make_pair(f, m.match_index));
+      if (it == points.end() || used[static_cast<std::size_t>(m.query_index)]) continue;
+      used[static_cast<std::size_t>(m.query_index)] = true;
+      world.push_back(it->second.x);
+      seen_by.emplace_back(it->second.a, it->second.b);
+      pixels.push_back(Pixel(features.keypoints[static_cast<std::size_t>(m.query_index)]));
+    }
+  };
+  if (points.empty()) return {};
+  add(candidate, r->verification.inliers);
+  for (const std::int64_t f : old) {
+    if (f == candidate) continue;
+    const GeometricVerificationResult w = VerifyAgainst(features, query.groups, static_cast<FrameId>(f), PoseMode::kNone);
+    ++r->candidates_verified;
+    if (w.verified) add(f, w.inliers);
+  }
+  internal::AbsolutePoseOptions absolute;
+  absolute.threshold_px = kStructureThresholdPx;
+  absolute.min_inliers = kStructureMinInliers;
+  absolute.seed = options.verification.seed;
+  const internal::AbsolutePose pose = internal::EstimateAbsolutePose(*intrinsics, world, pixels, absolute);
+  internal::RayIntersection where;
+  if (!pose.found) return where;
+  where.localised = true;
+  where.query = pose.pose.centre;
+  // The views: the old frames whose points the pose explains.
+  std::vector<std::int64_t> views;
+  for (std::size_t i = 0; i < world.size(); ++i)
+    if (pose.inlier[i]) {
+      views.push_back(seen_by[i].first);
+      views.push_back(seen_by[i].second);
+    }
+  std::sort(views.begin(), views.end());
+  where.views_used = static_cast<int>(std::unique(views.begin(), views.end()) - views.begin());
+  return where;
+}
+
+internal::RayIntersection LoopDetector::Impl::LocaliseByRays(
+    const IndexedFrame& query, const Features& features, const std::vector<std::int64_t>& frames,
+    const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& flat, DetectionResult* r,
+    std::vector<std::pair<std::int64_t, Eigen::Vector3d>>* path) const {
+  const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
+  const std::int64_t candidate = r->candidate;
+  auto step = [&](std::int64_t f, int direction) {
+    return std::max<std::int64_t>(0, std::min<std::int64_t>(last, f + direction * options.localisation_step_frames));
+  };
+  // Old frame f as a view in the candidate camera's frame: f at |f - candidate| steps (constant
+  // speed over a few steps) in the direction its own verification against the candidate gives.
+  // Nothing when f does not verify.
   auto view_of = [&](std::int64_t f) -> std::optional<OldView> {
     const GeometricVerificationResult* v = &r->verification;
     GeometricVerificationResult w;
@@ -83,15 +161,10 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
     }
     OldView view;
     view.frame = f;
-    if (metric) {
-      if (!has_odometry(f)) return std::nullopt;
-      const OdometryPose& pose = *odometry[static_cast<std::size_t>(f)];
-      view.centre = pose.centre;
-      view.bearing = (pose.rotation * v->translation).normalized();
-    } else if (f == candidate) {
+    if (f == candidate) {
       view.bearing = v->translation.normalized();
     } else {
-      const GeometricVerificationResult& old = VerifyOldPair(static_cast<FrameId>(candidate), static_cast<FrameId>(f));
+      const GeometricVerificationResult& old = VerifyOldPair(static_cast<FrameId>(candidate), static_cast<FrameId>(f), true);
       if (!old.verified || !old.has_pose) return std::nullopt;
       const double steps = static_cast<double>(std::abs(f - candidate)) / options.localisation_step_frames;
       view.centre = -(old.rotation.transpose() * old.translation).normalized() * steps;
@@ -104,16 +177,11 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
     view.bearing.normalize();
     return view;
   };
-
-  // Views in frame order (a step at the end of the old path returns the candidate itself).
-  std::vector<std::int64_t> frames = {step(candidate, -1), candidate, step(candidate, 1)};
-  frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
   std::vector<OldView> views;
   for (const std::int64_t f : frames)
     if (std::optional<OldView> v = view_of(f)) views.push_back(*v);
   // Direction of the old path: from the first view to the last, or the candidate camera's axis.
-  Eigen::Vector3d along = flat(metric ? Eigen::Vector3d(odometry[static_cast<std::size_t>(candidate)]->rotation * Eigen::Vector3d::UnitZ())
-                                      : Eigen::Vector3d::UnitZ());
+  Eigen::Vector3d along = flat(Eigen::Vector3d::UnitZ());
   if (views.size() >= 2 && (views.back().centre - views.front().centre).norm() > 1e-9)
     along = (views.back().centre - views.front().centre).normalized();
   // While every view sees the query ahead (behind), the old path has not reached it yet: on
@@ -151,25 +219,67 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
     break;
   }
   const internal::RayIntersection where = internal::IntersectRays(views, options.localisation_max_ray_error_deg, prior);
-  internal::NearestOnPath nearest;
+  // The old path: the views' centres joined piecewise linearly (constant speed between them).
   if (where.localised) {
-    // The old path near the views: every frame's odometry centre, or without odometry the views'
-    // centres joined piecewise linearly (constant speed between them).
-    std::vector<std::pair<std::int64_t, Eigen::Vector3d>> path;
-    if (metric) {
-      for (std::int64_t f = std::max<std::int64_t>(0, views.front().frame - kPathSearchFrames);
-           f <= std::min<std::int64_t>(last, views.back().frame + kPathSearchFrames); ++f)
-        if (has_odometry(f)) path.emplace_back(f, flat(centre_of(f)));
-    } else {
-      for (std::size_t i = 0; i + 1 < views.size(); ++i)
-        for (std::int64_t f = views[i].frame; f < views[i + 1].frame; ++f) {
-          const double s = static_cast<double>(f - views[i].frame) / static_cast<double>(views[i + 1].frame - views[i].frame);
-          path.emplace_back(f, (1.0 - s) * views[i].centre + s * views[i + 1].centre);
-        }
-      path.emplace_back(views.back().frame, views.back().centre);
-    }
-    nearest = internal::NearestOldFrame(path, where.query);
+    for (std::size_t i = 0; i + 1 < views.size(); ++i)
+      for (std::int64_t f = views[i].frame; f < views[i + 1].frame; ++f) {
+        const double s = static_cast<double>(f - views[i].frame) / static_cast<double>(views[i + 1].frame - views[i].frame);
+        path->emplace_back(f, (1.0 - s) * views[i].centre + s * views[i + 1].centre);
+      }
+    path->emplace_back(views.back().frame, views.back().centre);
   }
+  return where;
+}
+
+void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& features,
+                                  const std::optional<OdometryPose>& pose, DetectionResult* r) const {
+  const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
+  auto has_odometry = [&](std::int64_t f) { return odometry[static_cast<std::size_t>(f)].has_value(); };
+  auto centre_of = [&](std::int64_t f) { return odometry[static_cast<std::size_t>(f)]->centre; };
+  const std::int64_t candidate = r->candidate;
+  const bool metric = has_odometry(candidate);
+  // The next old frame from f in `direction`: half a loop distance away along the old path with
+  // odometry, localisation_step_frames without; f itself when there is none.
+  auto step = [&](std::int64_t f, int direction) {
+    if (!metric) return std::max<std::int64_t>(0, std::min<std::int64_t>(last, f + direction * options.localisation_step_frames));
+    std::int64_t g = f;
+    for (int k = 0; k < kMaxStepFrames; ++k) {
+      const std::int64_t next = g + direction;
+      if (next < 0 || next > last || !has_odometry(next)) break;
+      g = next;
+      if ((centre_of(g) - centre_of(f)).norm() >= 0.5 * options.max_loop_distance_m) break;
+    }
+    return g;
+  };
+  // Both cameras ride on the road: the localisation is in the ground plane (orthogonal to the
+  // candidate camera's up axis, -y in the camera convention). The heights of the old frames do
+  // not tell where along the road the query is, and a bearing's vertical part is noise at these
+  // baselines (the translation direction is weakest across the facades' rows).
+  const Eigen::Vector3d up = metric ? Eigen::Vector3d(odometry[static_cast<std::size_t>(candidate)]->rotation * -Eigen::Vector3d::UnitY())
+                                    : Eigen::Vector3d(-Eigen::Vector3d::UnitY());
+  auto flat = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d { return x - x.dot(up) * up; };
+
+  // Old frames in frame order (a step at the end of the old path returns the candidate itself).
+  // With odometry two steps each way: pairs of old frames up to two loop distances apart give the
+  // points of a forward camera the parallax that one step leaves to few of them.
+  std::vector<std::int64_t> frames = {step(candidate, -1), candidate, step(candidate, 1)};
+  if (metric) frames = {step(frames[0], -1), frames[0], candidate, frames[2], step(frames[2], 1)};
+  frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
+  internal::RayIntersection where;
+  // The old path near the query: (frame, centre in the localisation frame).
+  std::vector<std::pair<std::int64_t, Eigen::Vector3d>> path;
+  if (metric) {
+    frames.erase(std::remove_if(frames.begin(), frames.end(), [&](std::int64_t f) { return !has_odometry(f); }), frames.end());
+    where = LocaliseByStructure(query, features, frames, r);
+    where.query = flat(where.query);
+    for (std::int64_t f = std::max<std::int64_t>(0, frames.front() - kPathSearchFrames);
+         f <= std::min<std::int64_t>(last, frames.back() + kPathSearchFrames); ++f)
+      if (has_odometry(f)) path.emplace_back(f, flat(centre_of(f)));
+  } else {
+    where = LocaliseByRays(query, features, frames, flat, r, &path);
+  }
+  internal::NearestOnPath nearest;
+  if (where.localised) nearest = internal::NearestOldFrame(path, where.query);
   r->localisation_views = where.views_used;
   if (!where.localised) {
     r->status = DetectionStatus::kNotLocalised;
@@ -178,7 +288,8 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
   r->localisation_metric = metric;
   r->loop_distance = nearest.frame_distance;
   r->path_offset = nearest.path_distance;
-  // The match is the nearest old frame, with the full pose for the back end.
+  // The match is the nearest old frame, with the full pose for the back end; when that frame does
+  // not verify, the candidate stays the match, at its own distance from the query.
   const std::int64_t match = nearest.frame;
   if (match != r->candidate) {
     GeometricVerificationResult v = VerifyAgainst(features, query.groups, static_cast<FrameId>(match), PoseMode::kFull);
@@ -188,11 +299,30 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
       r->verification = std::move(v);
       r->score = index->ScoreAdded(query, static_cast<FrameId>(match));
       r->nss = r->expected_score > 0 ? r->score / r->expected_score : r->score;
+    } else {
+      for (const auto& [f, centre] : path)
+        if (f == r->candidate) r->loop_distance = (where.query - centre).norm();
     }
   }
   if (metric && r->loop_distance > options.max_loop_distance_m) {
     r->status = DetectionStatus::kTooFar;
     return;
+  }
+  if (metric && pose && options.odometry_max_drift > 0.0) {
+    // The distance the odometry travelled from the match to the query (frames without odometry
+    // are bridged), and where it puts the query against where the old frames' points do.
+    double travelled = 0.0;
+    std::optional<Eigen::Vector3d> previous;
+    for (std::size_t f = static_cast<std::size_t>(r->candidate); f < odometry.size(); ++f) {
+      if (!odometry[f]) continue;
+      if (previous) travelled += (odometry[f]->centre - *previous).norm();
+      previous = odometry[f]->centre;
+    }
+    if (previous) travelled += (pose->centre - *previous).norm();
+    if ((flat(pose->centre) - where.query).norm() > options.max_loop_distance_m + options.odometry_max_drift * travelled) {
+      r->status = DetectionStatus::kOdometryMismatch;
+      return;
+    }
   }
   r->status = DetectionStatus::kLoop;
   r->match = r->candidate;

@@ -3,7 +3,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
+#include <tuple>
 #include <optional>
 #include <utility>
 #include <shared_mutex>
@@ -11,6 +13,7 @@
 #include <vector>
 
 #include "loopdetect/loop_detector.h"
+#include "loopdetect/detector/path_localisation.h"
 #include "loopdetect/detector/replay_cache.h"
 
 namespace loopdetect {
@@ -65,7 +68,8 @@ struct LoopDetector::Impl {
 
   // The decision chain for a frame being queried (r->query, r->timestamp_s set), against the
   // database as it is; `window` is the temporal window it updates.
-  void Detect(const IndexedFrame& frame, const Features& features, TemporalWindow* window, DetectionResult* r);
+  void Detect(const IndexedFrame& frame, const Features& features, const std::optional<OdometryPose>& pose,
+              TemporalWindow* window, DetectionResult* r);
   // Checks a frame about to be added or queried (odometry, features, timestamp order).
   void CheckFrame(const Features& features, double timestamp_s, const std::optional<OdometryPose>& odometry) const;
   // Appends a described frame (index, features, time, odometry, keyframe id, result).
@@ -75,7 +79,8 @@ struct LoopDetector::Impl {
   KeyframeId NewKeyframeId(std::optional<KeyframeId> id) const;
   DetectionResult ProcessFrame(std::optional<KeyframeId> id, Features features, double timestamp_s,
                                const std::optional<OdometryPose>& odometry, double features_ms);
-  void VerifyIsland(const Island& island, const IndexedFrame& frame, const Features& features, double factor, DetectionResult* r);
+  void VerifyIsland(const Island& island, const IndexedFrame& frame, const Features& features,
+                    const std::optional<OdometryPose>& pose, double factor, DetectionResult* r);
 
   // Verification of the frame being processed against an earlier one, through the replay cache
   // when one is set.
@@ -96,11 +101,25 @@ struct LoopDetector::Impl {
 
   // DetectorMode::kLocalise (detector/localise.cc): from the verified candidate r->candidate with
   // its full pose in r->verification, localises the query on the old path, moves the match to the
-  // nearest old frame and sets r->status (kLoop, kNotLocalised or kTooFar).
-  void Localise(const IndexedFrame& query, const Features& features, DetectionResult* r) const;
-  // Verification with pose of old frame b against old frame a (X_b = R X_a + s t), memoised: the
-  // same old pairs recur for consecutive queries of a loop segment.
-  const GeometricVerificationResult& VerifyOldPair(FrameId a, FrameId b) const;
+  // nearest old frame and sets r->status (kLoop, kNotLocalised, kTooFar or kOdometryMismatch);
+  // `pose` is the query's own odometry.
+  void Localise(const IndexedFrame& query, const Features& features, const std::optional<OdometryPose>& pose,
+                DetectionResult* r) const;
+  // With odometry at the candidate: the query's absolute pose against the points the candidate
+  // shares with the other old `frames` (triangulated with their odometry poses), in the
+  // odometry's frame.
+  internal::RayIntersection LocaliseByStructure(const IndexedFrame& query, const Features& features,
+                                                const std::vector<std::int64_t>& frames, DetectionResult* r) const;
+  // Without odometry: the rays from the old `frames` (and the frames further on while they all see
+  // the query ahead or behind) to the query, in the candidate camera's frame flattened by `flat`;
+  // fills `path` with the old frames' centres in that frame when localised.
+  internal::RayIntersection LocaliseByRays(const IndexedFrame& query, const Features& features,
+                                           const std::vector<std::int64_t>& frames,
+                                           const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& flat,
+                                           DetectionResult* r, std::vector<std::pair<std::int64_t, Eigen::Vector3d>>* path) const;
+  // Verification of old frame b against old frame a (X_b = R X_a + s t), with the pose or not,
+  // memoised: the same old pairs recur for consecutive queries of a loop segment.
+  const GeometricVerificationResult& VerifyOldPair(FrameId a, FrameId b, bool pose) const;
 
   LoopDetectorOptions options;
   FeatureExtractor extractor;
@@ -116,7 +135,7 @@ struct LoopDetector::Impl {
   std::unordered_map<KeyframeId, FrameId> frame_of_keyframe;
   IndexedFrame last;  // the previous frame as described (DLoopDetector's normalisation)
   // VerifyOldPair's memo (a cache of a deterministic function: not part of the checkpoint).
-  mutable std::map<std::pair<FrameId, FrameId>, GeometricVerificationResult> old_pairs;
+  mutable std::map<std::tuple<FrameId, FrameId, bool>, GeometricVerificationResult> old_pairs;
 
   mutable std::shared_mutex results_mutex;
   std::vector<DetectionResult> results;
