@@ -210,15 +210,12 @@ struct LocaliseOutcome {
   std::vector<double> loop_distances;  // |query - match| of the loops of the second drive, metres
   int too_far = 0;                     // second-drive frames rejected as too far
   int first_drive_loops = 0;
-  int odometry_mismatches = 0;  // second-drive frames whose own odometry disagrees with the old frames'
   // Largest |reported loop_distance - true distance to the old path| over loops and too-far frames
   // (with odometry: metres of the odometry, which is 1 % long).
   double max_distance_error_m = 0.0;
 };
 
-// `odometry_jump_m`: the second drive's odometry is moved that far further along x (a gross
-// odometry error, or a look-alike place).
-LocaliseOutcome Localise(double second_drive_x, bool with_odometry, double odometry_jump_m = 0.0) {
+LocaliseOutcome Localise(double second_drive_x, bool with_odometry) {
   LoopDetectorOptions options;
   options.mode = DetectorMode::kLocalise;
   const Street street = MakeStreet(7);
@@ -239,15 +236,13 @@ LocaliseOutcome Localise(double second_drive_x, bool with_odometry, double odome
     const double t = time_of(f);
     std::optional<OdometryPose> odometry;
     if (with_odometry) {
-      odometry = OdometryPose{drift_rotation, drift_rotation * (1.01 * centres[f]) +
-                                                  Eigen::Vector3d(0.02 * t + (second ? odometry_jump_m : 0.0), 0.0, 0.0)};
+      odometry = OdometryPose{drift_rotation, drift_rotation * (1.01 * centres[f]) + Eigen::Vector3d(0.02 * t, 0.0, 0.0)};
     }
     const DetectionResult r = detector.Process(frames[f], t, odometry);
     if (r.status == DetectionStatus::kLoop && !second) ++out.first_drive_loops;
     if (r.status == DetectionStatus::kLoop && second)
       out.loop_distances.push_back((centres[f] - centres[static_cast<std::size_t>(r.match)]).norm());
     if (r.status == DetectionStatus::kTooFar && second) ++out.too_far;
-    if (r.status == DetectionStatus::kOdometryMismatch && second) ++out.odometry_mismatches;
     if (r.status == DetectionStatus::kLoop || r.status == DetectionStatus::kTooFar) {
       EXPECT_EQ(r.localisation_metric, with_odometry);
       EXPECT_GE(r.localisation_views, 2);
@@ -290,20 +285,6 @@ TEST(Localise, WithOdometryALaneFiveMetresBesideIsTooFarAndTwoAndAHalfIsALoop) {
   const LocaliseOutcome near = Localise(2.5, true);
   ASSERT_GE(near.loop_distances.size(), 10u);
   for (double d : near.loop_distances) EXPECT_LE(d, 2.5 + 1.0);  // beside the query, within a frame
-}
-
-// The same lane, but the second drive's own odometry 40 m off: the old frames' points put the
-// query beside frame i while its odometry puts it 40 m away. The odometry travels about 120 m from
-// the match to the query (the rest of the first drive, the jump back to the start, the second
-// drive so far), so the bound is 4 m + 5 % of that, about 10 m: every loop is refused; a 2 m jump
-// stays within it (the loops hold).
-TEST(Localise, AQueryWhoseOwnOdometryDisagreesIsAnOdometryMismatch) {
-  const LocaliseOutcome off = Localise(0.0, true, 40.0);
-  EXPECT_TRUE(off.loop_distances.empty());
-  EXPECT_GE(off.odometry_mismatches, 20);
-  const LocaliseOutcome near = Localise(0.0, true, 2.0);
-  EXPECT_GE(near.loop_distances.size(), 20u);
-  EXPECT_EQ(near.odometry_mismatches, 0);
 }
 
 }  // namespace

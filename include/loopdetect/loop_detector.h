@@ -52,10 +52,6 @@ enum class DetectionStatus {
   kNotLocalised,            // verified, but fewer than two old views agree on where the query is
   kTooFar,                  // localised farther than max_loop_distance_m from the old frame (odometry scale)
   kNotQueried,              // added with AddKeyframe(): in the database, never queried
-  // DetectorMode::kLocalise with odometry: localised within max_loop_distance_m, but the query's
-  // own odometry puts it farther from there than odometry_max_drift allows (a place that looks
-  // like another: repeated facades).
-  kOdometryMismatch,
 };
 const char* ToString(DetectionStatus status);  // "loop", "close_matches_only", ...
 
@@ -89,13 +85,6 @@ struct LoopDetectorOptions {
   // old frame is rejected (kTooFar), metres. Also the spacing of the old frames verified around
   // the candidate: about half of it before and after, so that they bracket a query within it.
   double max_loop_distance_m = 4.0;
-  // kLocalise with odometry: the gap between where the old frames' points put the query and where
-  // its own odometry does is the odometry's drift between the two passes; a loop whose gap exceeds
-  // max_loop_distance_m + this fraction of the distance the odometry travelled between the match
-  // and the query is kOdometryMismatch (0.05 = 5 %, five times a typical visual odometry's drift;
-  // 0 disables the check). The detector never reads a ground truth: this compares the odometry
-  // with itself.
-  double odometry_max_drift = 0.05;
   // kLocalise without odometry: the old frames verified around the candidate are this many frames
   // before and after it (the old path's own spacing is the unit of the localisation).
   int localisation_step_frames = 3;

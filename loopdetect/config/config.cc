@@ -260,7 +260,6 @@ std::vector<Binding> MakeBindings() {
   b.push_back(Bind("detector.mode", [](RunConfig& c, const std::string& v) { c.detector.mode = ParseDetectorMode(Trim(v)); },
                    [](const RunConfig& c) { return std::string(ToString(c.detector.mode)); }));
   b.push_back(BindNumber("detector.max_loop_distance_m", &RunConfig::detector, &L::max_loop_distance_m));
-  b.push_back(BindNumber("detector.odometry_max_drift", &RunConfig::detector, &L::odometry_max_drift));
   b.push_back(BindInt("detector.localisation_step_frames", &RunConfig::detector, &L::localisation_step_frames));
   b.push_back(BindNumber("detector.localisation_max_ray_error_deg", &RunConfig::detector, &L::localisation_max_ray_error_deg));
   b.push_back(BindInt("detector.direct_index_levels_up", &RunConfig::detector, &L::direct_index_levels_up));

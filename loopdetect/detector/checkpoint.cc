@@ -80,7 +80,7 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
 DetectionResult GetResult(internal::BinaryReader* in) {
   DetectionResult r;
   const auto status = in->Get<std::int32_t>();
-  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kOdometryMismatch)) in->Fail("invalid detection status");
+  if (status < 0 || status > static_cast<std::int32_t>(DetectionStatus::kNotQueried)) in->Fail("invalid detection status");
   r.status = static_cast<DetectionStatus>(status);
   r.query = in->Get<FrameId>();
   r.query_id = in->Get<std::int64_t>();

@@ -232,7 +232,7 @@ internal::RayIntersection LoopDetector::Impl::LocaliseByRays(
 }
 
 void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& features,
-                                  const std::optional<OdometryPose>& pose, DetectionResult* r) const {
+                                  DetectionResult* r) const {
   const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
   auto has_odometry = [&](std::int64_t f) { return odometry[static_cast<std::size_t>(f)].has_value(); };
   auto centre_of = [&](std::int64_t f) { return odometry[static_cast<std::size_t>(f)]->centre; };
@@ -307,22 +307,6 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
   if (metric && r->loop_distance > options.max_loop_distance_m) {
     r->status = DetectionStatus::kTooFar;
     return;
-  }
-  if (metric && pose && options.odometry_max_drift > 0.0) {
-    // The distance the odometry travelled from the match to the query (frames without odometry
-    // are bridged), and where it puts the query against where the old frames' points do.
-    double travelled = 0.0;
-    std::optional<Eigen::Vector3d> previous;
-    for (std::size_t f = static_cast<std::size_t>(r->candidate); f < odometry.size(); ++f) {
-      if (!odometry[f]) continue;
-      if (previous) travelled += (odometry[f]->centre - *previous).norm();
-      previous = odometry[f]->centre;
-    }
-    if (previous) travelled += (pose->centre - *previous).norm();
-    if ((flat(pose->centre) - where.query).norm() > options.max_loop_distance_m + options.odometry_max_drift * travelled) {
-      r->status = DetectionStatus::kOdometryMismatch;
-      return;
-    }
   }
   r->status = DetectionStatus::kLoop;
   r->match = r->candidate;

@@ -65,7 +65,6 @@ const char* ToString(DetectionStatus status) {
     case DetectionStatus::kNoFeatures: return "no_features";
     case DetectionStatus::kNotLocalised: return "not_localised";
     case DetectionStatus::kTooFar: return "too_far";
-    case DetectionStatus::kOdometryMismatch: return "odometry_mismatch";
     case DetectionStatus::kNotQueried: return "not_queried";
   }
   return "unknown";
@@ -88,7 +87,6 @@ void LoopDetectorOptions::Check() const {
     errors += " " + what + " (got " + got.str() + ");";
   };
   require(max_loop_distance_m > 0.0, "max_loop_distance_m must be > 0", max_loop_distance_m);
-  require(odometry_max_drift >= 0.0, "odometry_max_drift must be >= 0", odometry_max_drift);
   require(localisation_step_frames >= 1, "localisation_step_frames must be >= 1", localisation_step_frames);
   require(localisation_max_ray_error_deg > 0.0 && localisation_max_ray_error_deg < 90.0,
           "localisation_max_ray_error_deg must be in (0, 90)", localisation_max_ray_error_deg);
@@ -112,8 +110,7 @@ void LoopDetectorOptions::Check() const {
   verification.Check();
 }
 
-void LoopDetector::Impl::Detect(const IndexedFrame& frame, const Features& features, const std::optional<OdometryPose>& pose,
-                                TemporalWindow* window, DetectionResult* r) {
+void LoopDetector::Impl::Detect(const IndexedFrame& frame, const Features& features, TemporalWindow* window, DetectionResult* r) {
   if (features.empty()) {  // nothing to query with (it would find nothing): said as such
     r->status = DetectionStatus::kNoFeatures;
     return;
@@ -164,12 +161,11 @@ void LoopDetector::Impl::Detect(const IndexedFrame& frame, const Features& featu
   if (r->consistent_entries <= options.k) return stop(DetectionStatus::kNoTemporalConsistency);
   r->times.islands_ms = internal::MillisecondsSince(start);
   start = std::chrono::steady_clock::now();
-  VerifyIsland(*island, frame, features, pose, factor, r);
+  VerifyIsland(*island, frame, features, factor, r);
   r->times.verification_ms = internal::MillisecondsSince(start);
 }
 
-void LoopDetector::Impl::VerifyIsland(const Island& island, const IndexedFrame& frame, const Features& features,
-                                      const std::optional<OdometryPose>& pose, double factor,
+void LoopDetector::Impl::VerifyIsland(const Island& island, const IndexedFrame& frame, const Features& features, double factor,
                                       DetectionResult* r) {
   const FeatureVector& fv = frame.groups;
   // Candidates: the island's best frame first, then the next best scores.
@@ -205,7 +201,7 @@ void LoopDetector::Impl::VerifyIsland(const Island& island, const IndexedFrame& 
     } else if (!intrinsics || !options.verification.estimate_pose) {
       r->status = DetectionStatus::kNotLocalised;
     } else {
-      Localise(frame, features, pose, r);  // a candidate without a pose is no view, its neighbours may be
+      Localise(frame, features, r);  // a candidate without a pose is no view, its neighbours may be
     }
     return;
   }
@@ -397,7 +393,7 @@ DetectionResult LoopDetector::Impl::ProcessFrame(std::optional<KeyframeId> id, F
   r.times.features_ms = features_ms;
   IndexedFrame frame = CachedDescribe(features);
   r.times.transform_ms = internal::MillisecondsSince(start);
-  Detect(frame, features, pose, &window, &r);
+  Detect(frame, features, &window, &r);
   if (r.match >= 0) r.match_id = keyframe_ids[static_cast<std::size_t>(r.match)];
   if (options.confirm_window > 0 && r.status == DetectionStatus::kLoop) r.status = DetectionStatus::kPendingConfirmation;
   // The previous query's pending loop is confirmed by this frame's verified match near it.
@@ -477,7 +473,7 @@ DetectionResult LoopDetector::Query(const Features& features, double timestamp_s
   const IndexedFrame frame = d.index->DescribeFeatures(features);
   r.times.transform_ms = internal::MillisecondsSince(start);
   TemporalWindow window = d.window;  // the decision sees the window; the detector keeps its own
-  d.Detect(frame, features, pose, &window, &r);
+  d.Detect(frame, features, &window, &r);
   if (r.match >= 0) r.match_id = d.keyframe_ids[static_cast<std::size_t>(r.match)];
   r.times.total_ms = internal::MillisecondsSince(start);
   return r;

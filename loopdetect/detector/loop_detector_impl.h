@@ -68,8 +68,7 @@ struct LoopDetector::Impl {
 
   // The decision chain for a frame being queried (r->query, r->timestamp_s set), against the
   // database as it is; `window` is the temporal window it updates.
-  void Detect(const IndexedFrame& frame, const Features& features, const std::optional<OdometryPose>& pose,
-              TemporalWindow* window, DetectionResult* r);
+  void Detect(const IndexedFrame& frame, const Features& features, TemporalWindow* window, DetectionResult* r);
   // Checks a frame about to be added or queried (odometry, features, timestamp order).
   void CheckFrame(const Features& features, double timestamp_s, const std::optional<OdometryPose>& odometry) const;
   // Appends a described frame (index, features, time, odometry, keyframe id, result).
@@ -79,8 +78,7 @@ struct LoopDetector::Impl {
   KeyframeId NewKeyframeId(std::optional<KeyframeId> id) const;
   DetectionResult ProcessFrame(std::optional<KeyframeId> id, Features features, double timestamp_s,
                                const std::optional<OdometryPose>& odometry, double features_ms);
-  void VerifyIsland(const Island& island, const IndexedFrame& frame, const Features& features,
-                    const std::optional<OdometryPose>& pose, double factor, DetectionResult* r);
+  void VerifyIsland(const Island& island, const IndexedFrame& frame, const Features& features, double factor, DetectionResult* r);
 
   // Verification of the frame being processed against an earlier one, through the replay cache
   // when one is set.
@@ -101,10 +99,8 @@ struct LoopDetector::Impl {
 
   // DetectorMode::kLocalise (detector/localise.cc): from the verified candidate r->candidate with
   // its full pose in r->verification, localises the query on the old path, moves the match to the
-  // nearest old frame and sets r->status (kLoop, kNotLocalised, kTooFar or kOdometryMismatch);
-  // `pose` is the query's own odometry.
-  void Localise(const IndexedFrame& query, const Features& features, const std::optional<OdometryPose>& pose,
-                DetectionResult* r) const;
+  // nearest old frame and sets r->status (kLoop, kNotLocalised or kTooFar).
+  void Localise(const IndexedFrame& query, const Features& features, DetectionResult* r) const;
   // With odometry at the candidate: the query's absolute pose against the points the candidate
   // shares with the other old `frames` (triangulated with their odometry poses), in the
   // odometry's frame.

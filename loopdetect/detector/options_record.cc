@@ -36,7 +36,6 @@ OptionRecord RecordOptions(const LoopDetectorOptions& o, const FeatureExtractorO
   auto add = [&](const char* key, std::string value) { r.emplace_back(key, std::move(value)); };
   add("detector.mode", ToString(o.mode));
   add("detector.max_loop_distance_m", Real(o.max_loop_distance_m));
-  add("detector.odometry_max_drift", Real(o.odometry_max_drift));
   add("detector.localisation_step_frames", std::to_string(o.localisation_step_frames));
   add("detector.localisation_max_ray_error_deg", Real(o.localisation_max_ray_error_deg));
   add("detector.direct_index_levels_up", std::to_string(o.direct_index_levels_up));
