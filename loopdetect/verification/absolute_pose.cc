@@ -6,7 +6,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
-#include "loopdetect/core/random.h"
+#include "loopdetect/verification/usac.h"
 
 namespace loopdetect::internal {
 namespace {
@@ -91,18 +91,8 @@ AbsolutePose EstimateAbsolutePose(const CameraIntrinsics& K, const std::vector<E
     for (int j = 0; j < 3; ++j) object.at<double>(i, j) = points[static_cast<std::size_t>(i)](j);
     for (int j = 0; j < 2; ++j) image.at<double>(i, j) = pixels[static_cast<std::size_t>(i)](j);
   }
-  // USAC for the same reason as the fundamental matrix (epipolar.cc): the seed is ours and no
-  // global RNG is touched.
-  cv::UsacParams params;
-  params.confidence = options.confidence;
-  params.isParallel = false;
-  params.maxIterations = options.max_iterations;
-  params.randomGeneratorState = static_cast<int>(DeriveSeed(options.seed, 0x50) >> 33);
-  params.sampler = cv::SAMPLING_UNIFORM;
-  params.score = cv::SCORE_METHOD_MSAC;
-  params.loMethod = cv::LOCAL_OPTIM_INNER_LO;
-  params.neighborsSearch = cv::NEIGH_GRID;
-  params.threshold = options.threshold_px;
+  const cv::UsacParams params =
+      SeededUsacParams(options.threshold_px, options.confidence, options.max_iterations, options.seed, 0x50);
   cv::Mat k(CameraMatrix(K)), rvec, tvec, mask;
   try {
     if (!cv::solvePnPRansac(object, image, k, cv::noArray(), rvec, tvec, mask, params)) return out;

@@ -9,7 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include "loopdetect/core/parallel.h"
-#include "loopdetect/core/random.h"
+#include "loopdetect/verification/usac.h"
 
 namespace loopdetect::internal {
 
@@ -79,22 +79,10 @@ FundamentalEstimate EstimateFundamentalRansac(const std::vector<Eigen::Vector2d>
   estimate.inlier.assign(n, false);
   if (n < 8 || points2.size() != n) return estimate;
 
-  // OpenCV 4.6's classic FM_RANSAC seeds a local cv::RNG with the constant (uint64)-1 on every
-  // call (cv::setRNGSeed has no effect on it, opencv/opencv#24835), and silently switches to LMedS
-  // below 15 points. The USAC overload takes the seed in UsacParams::randomGeneratorState and,
-  // with isParallel = false, draws every sample from RNGs it owns for this call only: no global
-  // or thread-local state, so the result is a function of (points, params) alone.
-  cv::UsacParams params;
-  params.confidence = options.confidence;
-  params.isParallel = false;
-  params.maxIterations = options.max_iterations;
-  // randomGeneratorState is an int: fold the 64-bit seed through splitmix into 31 bits.
-  params.randomGeneratorState = static_cast<int>(DeriveSeed(options.seed, 0x46) >> 33);
-  params.sampler = cv::SAMPLING_UNIFORM;
-  params.score = cv::SCORE_METHOD_MSAC;
-  params.loMethod = cv::LOCAL_OPTIM_INNER_LO;
-  params.neighborsSearch = cv::NEIGH_GRID;  // used only by NAPSAC-like samplers
-  params.threshold = options.threshold_px;
+  // USAC (usac.h: seeded, no global RNG); the classic FM_RANSAC also silently switches to LMedS
+  // below 15 points.
+  const cv::UsacParams params =
+      SeededUsacParams(options.threshold_px, options.confidence, options.max_iterations, options.seed, 0x46);
 
   cv::Mat mask, F;
   try {
@@ -196,16 +184,8 @@ RelativePose PoseFromEssential(const Eigen::Matrix3d& E, const std::vector<Eigen
 RelativePose PoseFromFivePointRansac(const cv::Mat& p1, const cv::Mat& p2, const cv::Mat& k_mat,
                                      const std::vector<Eigen::Vector3d>& x1, const std::vector<Eigen::Vector3d>& x2,
                                      const FundamentalRansacOptions& ransac, int restart) {
-  cv::UsacParams params;
-  params.confidence = ransac.confidence;
-  params.isParallel = false;
-  params.maxIterations = ransac.max_iterations;
-  params.randomGeneratorState = static_cast<int>(DeriveSeed(ransac.seed, 0x45 + restart) >> 33);
-  params.sampler = cv::SAMPLING_UNIFORM;
-  params.score = cv::SCORE_METHOD_MSAC;
-  params.loMethod = cv::LOCAL_OPTIM_INNER_LO;
-  params.neighborsSearch = cv::NEIGH_GRID;
-  params.threshold = ransac.threshold_px;
+  const cv::UsacParams params = SeededUsacParams(ransac.threshold_px, ransac.confidence, ransac.max_iterations,
+                                                 ransac.seed, 0x45 + static_cast<std::uint64_t>(restart));
   cv::Mat E;
   try {
     cv::Mat mask;
