@@ -210,8 +210,7 @@ struct DetectionResult {
   // kLocalise: the localisation of the query on the old path (distance and offset are metres with
   // odometry, old-frame steps (localisation_step_frames = 1) without; -1 when not localised).
   // Old views that localise the query: without odometry, those whose rays agree on its position;
-  // with odometry, the candidate and the neighbours whose points (triangulated with it) its pose
-  // explains.
+  // with odometry, the old frames whose triangulated points its absolute pose explains.
   int localisation_views = 0;
   bool localisation_metric = false;    // distances in metres (odometry) rather than old-frame steps
   double loop_distance = -1.0;         // from the query to the match (the nearest old frame)
