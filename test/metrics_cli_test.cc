@@ -103,9 +103,11 @@ TEST(MetricsCli, BandsAndPoseErrorsOfTheDemoAgreeWithARecomputationFromLoopsCsv)
   std::vector<std::string> header;
   const auto rows = ReadLoopsCsv(Slurp(dir.file("out/loops.csv")), &header);
   ASSERT_GE(header.size(), 25u);
-  const std::vector<std::string> tail(header.end() - 8, header.end());
+  const std::vector<std::string> tail(header.end() - 16, header.end());
   EXPECT_EQ(tail, (std::vector<std::string>{"rotation_deg", "rotation_qw", "rotation_qx", "rotation_qy", "rotation_qz",
-                                            "localisation_views", "loop_distance", "path_offset"}));
+                                            "localisation_views", "loop_distance", "path_offset", "has_metric_pose",
+                                            "metric_tx", "metric_ty", "metric_tz", "metric_qw", "metric_qx", "metric_qy",
+                                            "metric_qz"}));
 
   // The ground truth as the README states it: 4 m, 10 s, 25 m driven.
   const std::vector<Pose> poses = ReadKittiPoses(root + "/poses/00.txt");

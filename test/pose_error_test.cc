@@ -110,6 +110,61 @@ TEST(PoseError, UndefinedParts) {
   EXPECT_TRUE(ThrowsWith<InvalidArgumentError>([&] { LoopPoseError(nan, query, match); }, {"loop 1 -> 0", "not finite"}));
 }
 
+// The metric pose (odometry scale): t_gt is the query centre in the match camera's frame with its
+// length, here (3, 0, 4) m; a reported t of (3, 0.5, 4.6) is sqrt(0.25 + 0.36) = 0.781 m off.
+TEST(PoseError, MetricTranslationInMetres) {
+  const Frame match = Posed(0.0, kMatchRotation, kMatchCentre);
+  const Frame query = QueryAt(30.0, {3.0, 0.0, 4.0});
+  LoopRelativePose loop = Reported(1, 0, 0.0, 0.0);
+  EXPECT_FALSE(LoopMetricPoseError(loop, query, match).has_value());  // no metric pose
+  loop.has_metric_pose = true;
+  loop.metric_rotation = Turn(5.0, {0.0, 0.0, 1.0}) * Turn(30.0, Eigen::Vector3d::UnitY());
+  loop.metric_translation = Eigen::Vector3d(3.0, 0.5, 4.6);
+  loop.has_pose = false;  // scored without the five-point pose as well
+  const auto e = LoopMetricPoseError(loop, query, match);
+  ASSERT_TRUE(e.has_value());
+  EXPECT_NEAR(e->translation_m, std::sqrt(0.61), 1e-9);
+  EXPECT_NEAR(e->rotation_deg, 5.0, 1e-9);
+  // The unit direction of the right place is 4 m off: the length is scored, not only the direction.
+  loop.metric_translation = Eigen::Vector3d(0.6, 0.0, 0.8);
+  EXPECT_NEAR(LoopMetricPoseError(loop, query, match)->translation_m, 4.0, 1e-9);
+  Frame unoriented = query;
+  unoriented.has_orientation = false;
+  EXPECT_FALSE(LoopMetricPoseError(loop, unoriented, match).has_value());
+  loop.metric_translation.x() = std::nan("");
+  EXPECT_TRUE(ThrowsWith<InvalidArgumentError>([&] { LoopMetricPoseError(loop, query, match); }, {"loop 1 -> 0", "metric pose"}));
+
+  // Summaries over loops 2 (TP, 0.5 m off), 3 (TP, 1.5 m, no five-point pose), 4 (FP, 3 m), 5 (TP
+  // without a metric pose): TP median 1.0, p90 0.5 + 0.9 (1.5 - 0.5) = 1.4; all {0.5, 1.5, 3}: median 1.5, p90 at
+  // rank 1.8: 1.5 + 0.8 (3 - 1.5) = 2.7.
+  std::vector<Frame> frames = {match, Posed(1.0, kMatchRotation, kMatchCentre + Eigen::Vector3d(100.0, 0.0, 0.0)),
+                               QueryAt(30.0, {1.2, 0.0, 1.6}), QueryAt(31.0, {1.2, 0.0, 1.6}), QueryAt(32.0, {3.0, 0.0, 4.0}),
+                               QueryAt(33.0, {1.2, 0.0, 1.6})};
+  for (std::size_t k = 0; k < frames.size(); ++k) frames[k].index = static_cast<int>(k);
+  const GroundTruth gt = GroundTruth::FromPositions(frames, GroundTruthOptions{});
+  ASSERT_TRUE(gt.IsTrueLoop(3, 0));
+  ASSERT_FALSE(gt.IsTrueLoop(4, 0));
+  auto metric = [](int query, const Eigen::Vector3d& t, bool with_pose = true) {
+    LoopRelativePose p = Reported(query, 0, 0.0, 0.0);
+    p.has_pose = with_pose;
+    p.has_metric_pose = true;
+    p.metric_rotation = p.rotation;
+    p.metric_translation = t;
+    return p;
+  };
+  const LoopPoseEvaluation s = EvaluateLoopPoses(
+      {metric(2, {1.2, 0.5, 1.6}), metric(3, {1.2, 0.0, 3.1}, false), metric(4, {6.0, 0.0, 4.0}), Reported(5, 0, 0.0, 0.0)}, frames, gt);
+  EXPECT_EQ(s.true_loops.loops_with_pose, 2);  // loop 3's metric pose counts without a five-point one
+  EXPECT_EQ(s.true_loops.loops_with_metric_pose, 2);
+  EXPECT_EQ(s.true_loops.metric_translation_m.count, 2);
+  EXPECT_NEAR(s.true_loops.metric_translation_m.median_m, 1.0, 1e-9);
+  EXPECT_NEAR(s.true_loops.metric_translation_m.p90_m, 1.4, 1e-9);
+  EXPECT_NEAR(s.true_loops.metric_rotation_deg.median_deg, 0.0, 1e-6);
+  EXPECT_EQ(s.all_loops.loops_with_metric_pose, 3);
+  EXPECT_NEAR(s.all_loops.metric_translation_m.median_m, 1.5, 1e-9);
+  EXPECT_NEAR(s.all_loops.metric_translation_m.p90_m, 2.7, 1e-9);
+}
+
 // Frame 0 is the old camera, frame 1 is 100 m away 1 s later (so later frames are eligible with
 // frame 0), frames 2.. come back 30 s on: true loops within 4 m of frame 0, false ones beyond.
 TEST(PoseError, MedianAndP90OverTrueAndAllLoops) {

@@ -147,6 +147,66 @@ TEST(PoseGraphTest, ScaleErrorStaysAndSim3SeesIt) {
   EXPECT_LT(ComputeAbsoluteTrajectoryError(truth, result.poses, TrajectoryAlignment::kSim3).rmse_m, 0.05);
 }
 
+// The exact loops of ExactLoops (old camera 2 m ahead) with a metric pose as well.
+std::vector<LoopRelativePose> MetricLoops(const std::vector<Eigen::Isometry3d>& truth) {
+  std::vector<LoopRelativePose> loops = ExactLoops(truth);
+  for (LoopRelativePose& loop : loops) {
+    const Eigen::Isometry3d& q = truth[static_cast<std::size_t>(loop.query)];
+    const Eigen::Isometry3d& m = truth[static_cast<std::size_t>(loop.match)];
+    loop.has_metric_pose = true;
+    loop.metric_rotation = loop.rotation;
+    loop.metric_translation = m.linear().transpose() * (q.translation() - m.translation());
+  }
+  return loops;
+}
+
+// Odometry exact on the first lap and 5 % long from the second lap's start on (wheel slip, a
+// changed tyre pressure): the detector's metric poses take their scale from the old frames (the
+// first lap, right), so they pin the second lap's positions, while a scale-free loop gives only
+// the direction to the old camera and leaves the distance along it to the odometry.
+TEST(PoseGraphTest, MetricLoopsHoldAScaleChangeThatScaleFreeOnesLeaveToTheOdometry) {
+  const std::vector<Eigen::Isometry3d> truth = CircleDrive();
+  std::vector<Eigen::Isometry3d> odometry = {truth[0]};
+  for (std::size_t k = 0; k + 1 < truth.size(); ++k) {
+    Eigen::Isometry3d step = truth[k].inverse() * truth[k + 1];
+    if (static_cast<int>(k) >= kLap) step.translation() *= 1.05;
+    odometry.push_back(odometry.back() * step);
+  }
+  PoseGraphOptions options = ExactLoopOptions();
+  options.loop_metric_rotation_sigma_deg = 0.05;
+  options.loop_metric_translation_sigma_m = 0.02;
+  const std::vector<LoopRelativePose> loops = MetricLoops(truth);
+  const PoseGraphResult metric = OptimizePoseGraph(odometry, loops, options);
+  options.use_metric_loops = false;
+  const PoseGraphResult free = OptimizePoseGraph(odometry, loops, options);
+  const double before = ComputeAbsoluteTrajectoryError(truth, odometry).rmse_m;
+  const double ate_metric = ComputeAbsoluteTrajectoryError(truth, metric.poses).rmse_m;
+  const double ate_free = ComputeAbsoluteTrajectoryError(truth, free.poses).rmse_m;
+  // 1.59 m before; the metric loops hold (within their sigma) where the second lap meets the
+  // first, and the map is better by more than 0.1 m for it (measured 0.70 against 0.88 m: both
+  // laps share the odometry's weight, so the stretch is split between them, not removed).
+  EXPECT_GT(before, 1.0);
+  EXPECT_LT(ate_metric, ate_free - 0.1);
+  EXPECT_EQ(metric.loops_metric, static_cast<int>(loops.size()));
+  EXPECT_EQ(free.loops_metric, 0);
+  double worst_before = 0, worst_after = 0;
+  for (const PoseGraphLoopOutcome& loop : metric.loops) {
+    EXPECT_TRUE(loop.metric);
+    worst_before = std::max(worst_before, loop.translation_error_before_m);
+    worst_after = std::max(worst_after, loop.translation_error_after_m);
+  }
+  EXPECT_GT(worst_before, 1.0);
+  EXPECT_LT(worst_after, 0.02);
+  // A loop with only a metric pose is used when metric loops are, and is without a pose otherwise.
+  std::vector<LoopRelativePose> metric_only = {loops.front()};
+  metric_only[0].has_pose = false;
+  EXPECT_EQ(OptimizePoseGraph(odometry, metric_only, options).loops_without_pose, 1);
+  options.use_metric_loops = true;
+  EXPECT_EQ(OptimizePoseGraph(odometry, metric_only, options).loops_used, 1);
+  metric_only[0].metric_translation.x() = std::nan("");
+  EXPECT_THROW(OptimizePoseGraph(odometry, metric_only, options), InvalidArgumentError);
+}
+
 TEST(PoseGraphTest, WithoutLoopsTheOdometryIsReturned) {
   const std::vector<Eigen::Isometry3d> truth = CircleDrive();
   LoopRelativePose no_pose;

@@ -213,6 +213,11 @@ struct LocaliseOutcome {
   // Largest |reported loop_distance - true distance to the old path| over loops and too-far frames
   // (with odometry: metres of the odometry, which is 1 % long).
   double max_distance_error_m = 0.0;
+  // With odometry, over the same frames: largest error of the metric pose relative to the
+  // candidate, against the true one (every camera looks along +z: rotation identity, translation
+  // the difference of the true centres), metres and degrees.
+  double max_metric_translation_error_m = 0.0;
+  double max_metric_rotation_error_deg = 0.0;
 };
 
 LocaliseOutcome Localise(double second_drive_x, bool with_odometry) {
@@ -251,6 +256,13 @@ LocaliseOutcome Localise(double second_drive_x, bool with_odometry) {
       for (std::size_t j = 0; j <= 50; ++j)
         if (time_of(j) < t - 2.0) truth = std::min(truth, (centres[f] - centres[j]).norm());
       if (with_odometry) out.max_distance_error_m = std::max(out.max_distance_error_m, std::abs(r.loop_distance - truth));
+      EXPECT_EQ(r.has_metric_pose, with_odometry);
+      if (with_odometry) {
+        const Eigen::Vector3d t_true = centres[f] - centres[static_cast<std::size_t>(r.candidate)];
+        out.max_metric_translation_error_m = std::max(out.max_metric_translation_error_m, (r.metric_translation - t_true).norm());
+        out.max_metric_rotation_error_deg =
+            std::max(out.max_metric_rotation_error_deg, Eigen::AngleAxisd(r.metric_rotation).angle() * 180.0 / M_PI);
+      }
     }
   }
   return out;
@@ -268,6 +280,10 @@ TEST(Localise, TheSameLaneMatchesTheOldFrameAtTheQuerysPosition) {
     // (the ground truth's min_gap_s ignores them).
     if (odometry) {
       EXPECT_LE(o.max_distance_error_m, 0.1 + 0.01 * 4.0);
+      // The pose a back end gets: metric to within the distance bound, straight to a fraction of a
+      // degree (every odometry pose carries the same 2 degree turn, which the relative pose cancels).
+      EXPECT_LE(o.max_metric_translation_error_m, 0.1 + 0.01 * 4.0);
+      EXPECT_LE(o.max_metric_rotation_error_deg, 0.5);
     } else {
       EXPECT_EQ(o.first_drive_loops, 0);
     }
@@ -282,6 +298,10 @@ TEST(Localise, WithOdometryALaneFiveMetresBesideIsTooFarAndTwoAndAHalfIsALoop) {
   // against its orientations, which bends the triangulated street: 0.5 m at 5 m beside (0.16 m
   // without that drift).
   EXPECT_LE(far.max_distance_error_m, 0.6);
+  // The bent street turns the absolute pose by up to that 1.1 degrees and moves it sideways and
+  // along the street: 0.7 m (0.12 m in the same lane).
+  EXPECT_LE(far.max_metric_translation_error_m, 0.8);
+  EXPECT_LE(far.max_metric_rotation_error_deg, 1.5);
   const LocaliseOutcome near = Localise(2.5, true);
   ASSERT_GE(near.loop_distances.size(), 10u);
   for (double d : near.loop_distances) EXPECT_LE(d, 2.5 + 1.0);  // beside the query, within a frame

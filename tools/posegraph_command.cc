@@ -168,6 +168,7 @@ int RunPosegraph(PosegraphArgs args) {
        << ",\n  \"loops_detected\": " << detected << ",\n  \"loops_injected\": " << injected.size()
        << ",\n  \"false_loop_seed\": " << args.false_loop_seed
        << ",\n  \"loops_without_pose\": " << graph.loops_without_pose << ",\n  \"loops_used\": " << graph.loops_used
+       << ",\n  \"loops_metric\": " << graph.loops_metric
        << ",\n  \"loops_rejected\": " << graph.loops_outliers
        << ",\n  \"loops_rejected_true\": " << outliers_true << ",\n  \"loops_rejected_false\": " << outliers_false
        << ",\n  \"injected_rejected\": " << injected_flagged << ",\n  \"detected_false_used\": " << false_detected
@@ -175,7 +176,10 @@ int RunPosegraph(PosegraphArgs args) {
        << ",\n  \"optimiser\": {\"solves\": " << graph.solves << ", \"iterations\": " << graph.iterations
        << ", \"initial_cost\": " << JsonNumber(graph.initial_cost) << ", \"final_cost\": " << JsonNumber(graph.final_cost)
        << ", \"reoptimised\": " << (graph.reoptimised ? "true" : "false") << ", \"converged\": " << (graph.converged ? "true" : "false") << ", \"message\": " << JsonQuote(graph.solver_message)
-       << ",\n    \"poses\": \"se3\", \"loop_residual\": \"rotation + translation direction (scale-free)\", \"loss\": "
+       << ",\n    \"poses\": \"se3\", \"loop_residual\": \"rotation + translation direction (scale-free); metric loops: rotation + "
+          "translation (m)\", \"use_metric_loops\": " << (args.options.use_metric_loops ? "true" : "false")
+       << ", \"loop_metric_rotation_sigma_deg\": " << JsonNumber(args.options.loop_metric_rotation_sigma_deg)
+       << ", \"loop_metric_translation_sigma_m\": " << JsonNumber(args.options.loop_metric_translation_sigma_m) << ", \"loss\": "
        << JsonQuote(PoseGraphLossName(args.options.loop_loss)) << ", \"loop_loss_scale\": " << JsonNumber(args.options.loop_loss_scale)
        << ", \"loop_rotation_sigma_deg\": " << JsonNumber(args.options.loop_rotation_sigma_deg)
        << ", \"loop_direction_sigma_deg\": " << JsonNumber(args.options.loop_direction_sigma_deg)
@@ -194,7 +198,9 @@ int RunPosegraph(PosegraphArgs args) {
          << ", \"rotation_error_before_deg\": " << JsonNumber(o.rotation_error_before_deg, 3)
          << ", \"rotation_error_after_deg\": " << JsonNumber(o.rotation_error_after_deg, 3)
          << ", \"direction_error_before_deg\": " << JsonNumber(o.direction_error_before_deg, 3)
-         << ", \"direction_error_after_deg\": " << JsonNumber(o.direction_error_after_deg, 3) << "}";
+         << ", \"direction_error_after_deg\": " << JsonNumber(o.direction_error_after_deg, 3) << ", \"metric\": "
+         << (o.metric ? "true" : "false") << ", \"translation_error_before_m\": " << JsonNumber(o.translation_error_before_m, 3)
+         << ", \"translation_error_after_m\": " << JsonNumber(o.translation_error_after_m, 3) << "}";
   }
   json << (loops.empty() ? "]\n}\n" : "\n  ]\n}\n");
   internal::WriteFileAtomically(args.out + "/posegraph.json", json.str());
@@ -224,7 +230,7 @@ int RunPosegraph(PosegraphArgs args) {
   WriteTopViewPlot(args.out + "/posegraph.png", "pose graph: " + config.dataset.root, paths, links, notes);
 
   std::cout << "loops: " << detected << " detected (" << graph.loops_without_pose << " without pose), " << injected.size()
-            << " injected; " << graph.loops_used << " in the graph, " << graph.loops_outliers << " rejected ("
+            << " injected; " << graph.loops_used << " in the graph (" << graph.loops_metric << " metric), " << graph.loops_outliers << " rejected ("
             << outliers_false << " of them wrong";
   if (!injected.empty()) std::cout << ", " << injected_flagged << " of " << injected.size() << " injected";
   std::cout << ")\n";
@@ -263,6 +269,11 @@ void AddPosegraphCommand(CLI::App& app, Action* action) {
   cmd->add_option("--loop-rotation-sigma-deg", args->options.loop_rotation_sigma_deg, "Loop rotation sigma, deg")->capture_default_str();
   cmd->add_option("--loop-direction-sigma-deg", args->options.loop_direction_sigma_deg,
                   "Loop translation-direction sigma, deg")->capture_default_str();
+  cmd->add_option("--metric-loops", args->options.use_metric_loops,
+                  "Loops with a metric pose (detector.mode localise with odometry) enter with it: true / false")
+      ->capture_default_str();
+  cmd->add_option("--loop-metric-translation-sigma-m", args->options.loop_metric_translation_sigma_m,
+                  "Metric loop translation sigma, m")->capture_default_str();
   cmd->add_option("--outlier-sigmas", args->options.outlier_sigmas,
                   "A loop whose residual exceeds this many sigmas after the solve is rejected")->capture_default_str();
   cmd->callback([action, args] { *action = [args] { return RunPosegraph(*args); }; });

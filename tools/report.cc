@@ -17,7 +17,10 @@ void PoseErrorRow(std::ostringstream& md, const std::string& name, const PoseErr
   md << "| " << name << " | " << s.loops << " | " << s.loops_with_pose << " | " << s.rotation_deg.count << " | "
      << FormatNumber("%.2f", s.rotation_deg.median_deg) << " | " << FormatNumber("%.2f", s.rotation_deg.p90_deg) << " | "
      << s.translation_direction_deg.count << " | " << FormatNumber("%.2f", s.translation_direction_deg.median_deg) << " | "
-     << FormatNumber("%.2f", s.translation_direction_deg.p90_deg) << " |\n";
+     << FormatNumber("%.2f", s.translation_direction_deg.p90_deg) << " | " << s.loops_with_metric_pose << " | "
+     << FormatNumber("%.2f", s.metric_rotation_deg.median_deg) << " / " << FormatNumber("%.2f", s.metric_rotation_deg.p90_deg)
+     << " | " << FormatNumber("%.2f", s.metric_translation_m.median_m) << " / " << FormatNumber("%.2f", s.metric_translation_m.p90_m)
+     << " |\n";
 }
 
 void ConfigSection(std::ostringstream& md, const RunConfig& config) {
@@ -49,9 +52,11 @@ void WriteRunReport(const std::string& out_dir, const RunConfig& config, const R
     md << "\n";
     if (outputs.pose_errors) {
       md << "\nError of the loops' relative poses against the ground-truth poses (degrees; rotation: angle of R R_gt^T, "
-            "translation: angle between the directions):\n\n"
+            "translation: angle between the directions; the metric pose of loops localised with odometry: rotation "
+            "degrees, translation error metres):\n\n"
             "| loops | count | with a pose | rotation scored | rotation median | rotation p90 | translation scored | "
-            "translation median | translation p90 |\n|---|---|---|---|---|---|---|---|---|\n";
+            "translation median | translation p90 | with a metric pose | metric rotation median / p90 | "
+            "metric translation median / p90 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
       PoseErrorRow(md, "true positives", outputs.pose_errors->true_loops);
       PoseErrorRow(md, "all", outputs.pose_errors->all_loops);
     }

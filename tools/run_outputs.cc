@@ -27,7 +27,7 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
   csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
          "consistent_entries,matches,features,flow_px,has_pose,match_center_x,match_center_y,match_center_z,"
          "rotation_deg,rotation_qw,rotation_qx,rotation_qy,rotation_qz,localisation_views,"
-         "loop_distance,path_offset\n";
+         "loop_distance,path_offset,has_metric_pose,metric_tx,metric_ty,metric_tz,metric_qw,metric_qx,metric_qy,metric_qz\n";
   for (const DetectionResult& r : results) {
     csv << dataset.frame(r.query).index << ',' << FormatNumber("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
         << DatasetIndex(dataset, r.status == DetectionStatus::kLoop ? r.match : -1) << ',' << FormatNumber("%.6g", r.score) << ','
@@ -43,7 +43,12 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
         << FormatNumber("%.4f", c.z()) << ',' << FormatNumber("%.2f", pose.rotation_deg) << ',';
     csv << FormatNumber("%.6f", q[0]) << ',' << FormatNumber("%.6f", q[1]) << ',' << FormatNumber("%.6f", q[2]) << ','
         << FormatNumber("%.6f", q[3]) << ',' << r.localisation_views << ',' << FormatNumber("%.3f", r.loop_distance) << ','
-        << FormatNumber("%.3f", r.path_offset) << '\n';
+        << FormatNumber("%.3f", r.path_offset) << ',' << (r.has_metric_pose ? 1 : 0) << ','
+        << FormatNumber("%.4f", r.metric_translation.x()) << ',' << FormatNumber("%.4f", r.metric_translation.y()) << ','
+        << FormatNumber("%.4f", r.metric_translation.z()) << ',';
+    const Eigen::Quaterniond mq(r.metric_rotation);
+    csv << FormatNumber("%.6f", mq.w()) << ',' << FormatNumber("%.6f", mq.x()) << ',' << FormatNumber("%.6f", mq.y()) << ','
+        << FormatNumber("%.6f", mq.z()) << '\n';
   }
   return csv.str();
 }
@@ -71,7 +76,11 @@ std::string AngleStatsJson(const AngleErrorStats& s) {
 std::string PoseSummaryJson(const PoseErrorSummary& s) {
   return "{\"loops\": " + std::to_string(s.loops) + ", \"loops_with_pose\": " + std::to_string(s.loops_with_pose) +
          ",\n      \"rotation_deg\": " + AngleStatsJson(s.rotation_deg) +
-         ",\n      \"translation_direction_deg\": " + AngleStatsJson(s.translation_direction_deg) + "}";
+         ",\n      \"translation_direction_deg\": " + AngleStatsJson(s.translation_direction_deg) +
+         ",\n      \"loops_with_metric_pose\": " + std::to_string(s.loops_with_metric_pose) +
+         ", \"metric_rotation_deg\": " + AngleStatsJson(s.metric_rotation_deg) +
+         ",\n      \"metric_translation_m\": {\"count\": " + std::to_string(s.metric_translation_m.count) +
+         ", \"median\": " + JsonNumber(s.metric_translation_m.median_m, 4) + ", \"p90\": " + JsonNumber(s.metric_translation_m.p90_m, 4) + "}}";
 }
 
 std::string MetricsJson(const DetectionMetrics& m, const LoopPoseEvaluation& poses, const std::string& source) {
@@ -148,7 +157,8 @@ std::vector<LoopRelativePose> LoopPoses(const std::vector<DetectionResult>& resu
   for (const DetectionResult& r : results) {
     if (r.status != DetectionStatus::kLoop) continue;
     const GeometricVerificationResult& v = r.verification;
-    loops.push_back({static_cast<int>(r.query), static_cast<int>(r.match), v.has_pose, v.rotation, v.translation});
+    loops.push_back({static_cast<int>(r.query), static_cast<int>(r.match), v.has_pose, v.rotation, v.translation,
+                     r.has_metric_pose, r.metric_rotation, r.metric_translation});
   }
   return loops;
 }
@@ -237,6 +247,12 @@ void PrintRunSummary(std::ostream& out, const RunConfig& config, const Dataset& 
           << FormatNumber("%.2f", s.rotation_deg.p90_deg) << " deg; translation direction over "
           << s.translation_direction_deg.count << ": median " << FormatNumber("%.2f", s.translation_direction_deg.median_deg)
           << ", p90 " << FormatNumber("%.2f", s.translation_direction_deg.p90_deg) << " deg\n";
+      if (s.loops_with_metric_pose == 0) return;
+      out << "    metric pose (odometry scale): " << s.loops_with_metric_pose << " loops; rotation over "
+          << s.metric_rotation_deg.count << ": median " << FormatNumber("%.2f", s.metric_rotation_deg.median_deg) << ", p90 "
+          << FormatNumber("%.2f", s.metric_rotation_deg.p90_deg) << " deg; translation error median "
+          << FormatNumber("%.2f", s.metric_translation_m.median_m) << ", p90 " << FormatNumber("%.2f", s.metric_translation_m.p90_m)
+          << " m\n";
     };
     pose_line("TP loops", outputs.pose_errors->true_loops);
     pose_line("all loops", outputs.pose_errors->all_loops);

@@ -215,6 +215,14 @@ struct DetectionResult {
   bool localisation_metric = false;    // distances in metres (odometry) rather than old-frame steps
   double loop_distance = -1.0;         // from the query to the match (the nearest old frame)
   double path_offset = -1.0;           // from the query to the old path (lateral offset beside it)
+  // kLocalise with odometry, once localised: the query camera relative to `candidate` (the match
+  // of a kLoop) with metric scale, X_candidate = metric_rotation * X_query + metric_translation
+  // (metres), from the query's absolute pose against the old frames' triangulated points and the
+  // candidate's odometry pose: the loop constraint of a back end that knows scale. False without
+  // odometry and in the other modes (the verification's pose has a unit translation).
+  bool has_metric_pose = false;
+  Eigen::Matrix3d metric_rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d metric_translation = Eigen::Vector3d::Zero();
   GeometricVerificationResult verification;  // of the candidate; default when not verified
   StageTimes times;
 };

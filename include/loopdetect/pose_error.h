@@ -26,6 +26,11 @@ struct LoopRelativePose {
   bool has_pose = false;  // the loop came with a pose; rotation / translation unused otherwise
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // query camera -> match camera
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();   // direction (any length > 0)
+  // The metric pose of a loop localised with odometry (DetectionResult::has_metric_pose), the
+  // translation in metres.
+  bool has_metric_pose = false;
+  Eigen::Matrix3d metric_rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d metric_translation = Eigen::Vector3d::Zero();
 };
 
 struct RelativePoseError {
@@ -35,10 +40,20 @@ struct RelativePoseError {
   std::optional<double> translation_direction_deg;
 };
 
+// Error of a loop's metric pose: the angle of R_metric R_gt^T (degrees) and |t_metric - t_gt|
+// with t_gt at its true length (metres).
+struct MetricPoseError {
+  double rotation_deg = 0.0;
+  double translation_m = 0.0;
+};
+
 // The error of one loop's pose; nullopt when !loop.has_pose or a frame lacks its ground-truth
 // position or orientation. InvalidArgumentError when the rotation or translation is not finite or
 // the translation is zero.
 std::optional<RelativePoseError> LoopPoseError(const LoopRelativePose& loop, const Frame& query, const Frame& match);
+// The error of its metric pose: nullopt when !loop.has_metric_pose or a frame lacks its
+// ground-truth pose; InvalidArgumentError when the metric pose is not finite.
+std::optional<MetricPoseError> LoopMetricPoseError(const LoopRelativePose& loop, const Frame& query, const Frame& match);
 
 // Median and 90th percentile of a set of angles, linear between the nearest sorted values at rank
 // q (count - 1) (numpy's default): the median of an even count is the mean of the middle two.
@@ -48,6 +63,13 @@ struct AngleErrorStats {
   double p90_deg = 0.0;
 };
 
+// The same for distances (metres).
+struct DistanceErrorStats {
+  int count = 0;
+  double median_m = 0.0;
+  double p90_m = 0.0;
+};
+
 struct PoseErrorSummary {
   int loops = 0;            // loops in the set
   int loops_with_pose = 0;  // of them, with a pose (has_pose)
@@ -55,6 +77,10 @@ struct PoseErrorSummary {
   AngleErrorStats rotation_deg;
   // Over those whose true translation has a direction (see RelativePoseError).
   AngleErrorStats translation_direction_deg;
+  int loops_with_metric_pose = 0;  // of the loops, with a metric pose (has_metric_pose)
+  // Over those whose frames have a ground-truth position and orientation.
+  AngleErrorStats metric_rotation_deg;
+  DistanceErrorStats metric_translation_m;
 };
 
 struct LoopPoseEvaluation {

@@ -21,6 +21,9 @@
 //    would otherwise pull hardest exactly where it knows least. The distance along t is left to
 //    the odometry: nothing in a monocular loop measures it, and taking it from the drifting
 //    odometry would feed the drift back in.
+//  - A loop with a metric pose (use_metric_loops): the same rotation term, and the translation
+//    (R_m^T (c_q - c_m) - t_metric) / loop_metric_translation_sigma_m: the detector took its
+//    scale from the old frames' odometry, locally metric, so it does not feed the drift back.
 //  - The loop terms go through a robust loss (Cauchy by default) on the residual in sigmas, so
 //    that one wrong loop cannot wreck the map. Graduated (the simplest form of graduated
 //    non-convexity, Yang et al. 2020): at the odometry a drift of many sigmas makes every true
@@ -72,6 +75,15 @@ struct PoseGraphOptions {
   double loop_direction_sigma_deg = 20.0;
   // Camera distance (metres) at which the direction term has weight 1/sqrt(2); > 0.
   double loop_direction_full_weight_m = 1.0;
+  // Loops with a metric pose (LoopRelativePose::has_metric_pose: localised with odometry) enter
+  // with it instead: its rotation, and its translation in metres in place of the direction (the
+  // scale of the old frames' odometry where the loop closes, which the drift since has not
+  // touched). Off: every loop is scale-free.
+  bool use_metric_loops = true;
+  // Their sigmas, per axis: about the p90 of the metric poses' errors on the dev renders (README,
+  // "Pose graph").
+  double loop_metric_rotation_sigma_deg = 0.5;
+  double loop_metric_translation_sigma_m = 0.5;
   PoseGraphLoss loop_loss = PoseGraphLoss::kCauchy;
   // Where the robust loss starts to bend in the last graduated solve, in sigmas of the loop
   // residual (> 0).
@@ -96,12 +108,16 @@ struct PoseGraphLoopOutcome {
   int match = 0;
   bool used = false;     // has a pose and entered the graph (false: has_pose was false)
   bool outlier = false;  // flagged after the graduated solves by its residual
+  bool metric = false;   // entered with its metric pose (use_metric_loops)
   // Errors of the loop's measurement against the poses before (the odometry) and after the
   // optimisation: rotation angle and translation direction angle, degrees.
   double rotation_error_before_deg = 0.0;
   double rotation_error_after_deg = 0.0;
   double direction_error_before_deg = 0.0;
   double direction_error_after_deg = 0.0;
+  // Metric loops: |R_m^T (c_q - c_m) - t_metric| before and after, metres (0 for the others).
+  double translation_error_before_m = 0.0;
+  double translation_error_after_m = 0.0;
   double residual_sigmas_after = 0.0;  // norm of the normalised loop residual after the graduated solves
 };
 
@@ -110,8 +126,9 @@ struct PoseGraphResult {
   int num_poses = 0;
   int num_odometry_constraints = 0;
   int loops_given = 0;
-  int loops_without_pose = 0;  // given but not used: no relative pose
+  int loops_without_pose = 0;  // given but not used: no relative pose (nor a metric one in use)
   int loops_used = 0;          // in the graph of the graduated solves
+  int loops_metric = 0;        // of them, with their metric pose
   int loops_outliers = 0;      // flagged (and removed from the second solve when reoptimising)
   std::vector<PoseGraphLoopOutcome> loops;  // one per loop given, in order
   int solves = 0;              // Ceres solves: 0 (no loop with a pose: nothing to optimise), the graduated ones, + 1 when reoptimised

@@ -185,14 +185,21 @@ void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) co
   const FrameId* next_frames = next_frames_.data();
   const float* next_weights = next_weights_.data();
   const std::size_t moved = moved_words_;
+  const std::vector<Posting>* overflow = overflow_.data();
   for (std::size_t i = 0; i < n; ++i) {
-    if (i + kSpansAhead < n && entries[i + kSpansAhead].word < words) __builtin_prefetch(spans + entries[i + kSpansAhead].word);
+    if (i + kSpansAhead < n && entries[i + kSpansAhead].word < words) {
+      __builtin_prefetch(spans + entries[i + kSpansAhead].word);
+      __builtin_prefetch(overflow + entries[i + kSpansAhead].word);
+    }
     if (i + kPostingsAhead < n && entries[i + kPostingsAhead].word < words) {
       const WordId ahead = entries[i + kPostingsAhead].word;
-      const std::uint64_t b = spans[ahead].begin;
+      const WordSpan& ahead_span = spans[ahead];
       const bool ahead_moved = kMixed && ahead < moved;
-      __builtin_prefetch((ahead_moved ? next_frames : frames) + b);
-      __builtin_prefetch((ahead_moved ? next_weights : weights) + b);
+      __builtin_prefetch((ahead_moved ? next_frames : frames) + ahead_span.begin);
+      __builtin_prefetch((ahead_moved ? next_weights : weights) + ahead_span.begin);
+      // A full word's later postings are in its overflow list: two dependent misses (the
+      // vector, then its first postings) that otherwise stall the query once words fill up.
+      if (ahead_span.size == ahead_span.capacity) __builtin_prefetch(overflow[ahead].data());
     }
     const BowEntry& e = entries[i];
     if (e.word >= words) continue;
@@ -216,7 +223,7 @@ void Database::Accumulate(const BowVector& bow, FrameId last, double log_eps) co
     }
     for (; j < end; ++j) acc[frames_w[j]] += internal::PostingTerm<S>(q, weights_w[j], log_eps);
     if (past_last || span.size < span.capacity) continue;  // the overflow is past `last`, or empty
-    for (const Posting& p : overflow_[e.word]) {
+    for (const Posting& p : overflow[e.word]) {
       if (p.frame > last) break;
       acc[p.frame] += internal::PostingTerm<S>(q, p.weight, log_eps);
     }

@@ -61,7 +61,8 @@ const GeometricVerificationResult& LoopDetector::Impl::VerifyOldPair(FrameId a, 
 
 internal::RayIntersection LoopDetector::Impl::LocaliseByStructure(const IndexedFrame& query, const Features& features,
                                                                   const std::vector<std::int64_t>& old,
-                                                                  DetectionResult* r) const {
+                                                                  DetectionResult* r,
+                                                                  internal::CameraPose* query_pose) const {
   const std::int64_t candidate = r->candidate;
   auto pose_of = [&](std::int64_t f) { return PoseOf(*odometry[static_cast<std::size_t>(f)]); };
   auto keypoint = [&](std::int64_t f, int i) { return Pixel(frame_features[static_cast<std::size_t>(f)].keypoints[static_cast<std::size_t>(i)]); };
@@ -125,6 +126,7 @@ internal::RayIntersection LoopDetector::Impl::LocaliseByStructure(const IndexedF
   if (!pose.found) return where;
   where.localised = true;
   where.query = pose.pose.centre;
+  *query_pose = pose.pose;
   // The views: the old frames whose points the pose explains.
   std::vector<std::int64_t> views;
   for (std::size_t i = 0; i < world.size(); ++i)
@@ -143,9 +145,7 @@ internal::RayIntersection LoopDetector::Impl::LocaliseByRays(
     std::vector<std::pair<std::int64_t, Eigen::Vector3d>>* path) const {
   const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
   const std::int64_t candidate = r->candidate;
-  auto step = [&](std::int64_t f, int direction) {
-    return std::max<std::int64_t>(0, std::min<std::int64_t>(last, f + direction * options.localisation_step_frames));
-  };
+  auto step = [&](std::int64_t f, int direction) { return FrameStep(f, direction, last); };
   // Old frame f as a view in the candidate camera's frame: f at |f - candidate| steps (constant
   // speed over a few steps) in the direction its own verification against the candidate gives.
   // Nothing when f does not verify.
@@ -231,6 +231,10 @@ internal::RayIntersection LoopDetector::Impl::LocaliseByRays(
   return where;
 }
 
+std::int64_t LoopDetector::Impl::FrameStep(std::int64_t f, int direction, std::int64_t last) const {
+  return std::max<std::int64_t>(0, std::min<std::int64_t>(last, f + direction * options.localisation_step_frames));
+}
+
 void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& features,
                                   DetectionResult* r) const {
   const std::int64_t last = LastEligibleFrame(r->query, r->timestamp_s);
@@ -241,7 +245,7 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
   // The next old frame from f in `direction`: half a loop distance away along the old path with
   // odometry, localisation_step_frames without; f itself when there is none.
   auto step = [&](std::int64_t f, int direction) {
-    if (!metric) return std::max<std::int64_t>(0, std::min<std::int64_t>(last, f + direction * options.localisation_step_frames));
+    if (!metric) return FrameStep(f, direction, last);
     std::int64_t g = f;
     for (int k = 0; k < kMaxStepFrames; ++k) {
       const std::int64_t next = g + direction;
@@ -266,11 +270,12 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
   if (metric) frames = {step(frames[0], -1), frames[0], candidate, frames[2], step(frames[2], 1)};
   frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
   internal::RayIntersection where;
+  internal::CameraPose query_pose;  // with odometry: the query camera in the odometry's frame
   // The old path near the query: (frame, centre in the localisation frame).
   std::vector<std::pair<std::int64_t, Eigen::Vector3d>> path;
   if (metric) {
     frames.erase(std::remove_if(frames.begin(), frames.end(), [&](std::int64_t f) { return !has_odometry(f); }), frames.end());
-    where = LocaliseByStructure(query, features, frames, r);
+    where = LocaliseByStructure(query, features, frames, r, &query_pose);
     where.query = flat(where.query);
     for (std::int64_t f = std::max<std::int64_t>(0, frames.front() - kPathSearchFrames);
          f <= std::min<std::int64_t>(last, frames.back() + kPathSearchFrames); ++f)
@@ -303,6 +308,12 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
       for (const auto& [f, centre] : path)
         if (f == r->candidate) r->loop_distance = (where.query - centre).norm();
     }
+  }
+  if (metric) {  // relative to the candidate (the match) by its odometry pose
+    const internal::CameraPose c = PoseOf(*odometry[static_cast<std::size_t>(r->candidate)]);
+    r->has_metric_pose = true;
+    r->metric_rotation = c.rotation.transpose() * query_pose.rotation;
+    r->metric_translation = c.rotation.transpose() * (query_pose.centre - c.centre);
   }
   if (metric && r->loop_distance > options.max_loop_distance_m) {
     r->status = DetectionStatus::kTooFar;

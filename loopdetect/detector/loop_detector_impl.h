@@ -15,6 +15,7 @@
 #include "loopdetect/loop_detector.h"
 #include "loopdetect/detector/path_localisation.h"
 #include "loopdetect/detector/replay_cache.h"
+#include "loopdetect/verification/absolute_pose.h"
 
 namespace loopdetect {
 
@@ -103,9 +104,13 @@ struct LoopDetector::Impl {
   void Localise(const IndexedFrame& query, const Features& features, DetectionResult* r) const;
   // With odometry at the candidate: the query's absolute pose against the points the candidate
   // shares with the other old `frames` (triangulated with their odometry poses), in the
-  // odometry's frame.
+  // odometry's frame (its rotation too in `query_pose` when localised).
   internal::RayIntersection LocaliseByStructure(const IndexedFrame& query, const Features& features,
-                                                const std::vector<std::int64_t>& frames, DetectionResult* r) const;
+                                                const std::vector<std::int64_t>& frames, DetectionResult* r,
+                                                internal::CameraPose* query_pose) const;
+  // Without odometry, the old frame localisation_step_frames from f in `direction`, within
+  // [0, last].
+  std::int64_t FrameStep(std::int64_t f, int direction, std::int64_t last) const;
   // Without odometry: the rays from the old `frames` (and the frames further on while they all see
   // the query ahead or behind) to the query, in the candidate camera's frame flattened by `flat`;
   // fills `path` with the old frames' centres in that frame when localised.

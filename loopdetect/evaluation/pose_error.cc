@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <tuple>
+#include <utility>
 
 #include <Eigen/Geometry>
 
@@ -28,13 +30,22 @@ double RotationAngleDeg(const Eigen::Matrix3d& m) {
   return 2.0 * std::atan2(q.vec().norm(), std::abs(q.w())) * kDegreesPerRadian;
 }
 
-AngleErrorStats Summarise(std::vector<double> angles) {
+// Median and p90 of `values` (count, median, p90), zeros when empty.
+std::tuple<int, double, double> Summarise(std::vector<double> values) {
+  if (values.empty()) return {0, 0.0, 0.0};
+  std::sort(values.begin(), values.end());
+  return {static_cast<int>(values.size()), internal::Quantile(values, 0.5), internal::Quantile(values, 0.9)};
+}
+
+AngleErrorStats SummariseAngles(std::vector<double> angles) {
   AngleErrorStats s;
-  s.count = static_cast<int>(angles.size());
-  if (angles.empty()) return s;
-  std::sort(angles.begin(), angles.end());
-  s.median_deg = internal::Quantile(angles, 0.5);
-  s.p90_deg = internal::Quantile(angles, 0.9);
+  std::tie(s.count, s.median_deg, s.p90_deg) = Summarise(std::move(angles));
+  return s;
+}
+
+DistanceErrorStats SummariseDistances(std::vector<double> distances) {
+  DistanceErrorStats s;
+  std::tie(s.count, s.median_m, s.p90_m) = Summarise(std::move(distances));
   return s;
 }
 
@@ -43,10 +54,19 @@ struct Accumulator {
   int loops_with_pose = 0;
   std::vector<double> rotation_deg;
   std::vector<double> translation_deg;
+  int loops_with_metric_pose = 0;
+  std::vector<double> metric_rotation_deg;
+  std::vector<double> metric_translation_m;
 
-  void Add(const LoopRelativePose& loop, const std::optional<RelativePoseError>& error) {
+  void Add(const LoopRelativePose& loop, const std::optional<RelativePoseError>& error,
+           const std::optional<MetricPoseError>& metric) {
     ++loops;
     loops_with_pose += loop.has_pose;
+    loops_with_metric_pose += loop.has_metric_pose;
+    if (metric) {
+      metric_rotation_deg.push_back(metric->rotation_deg);
+      metric_translation_m.push_back(metric->translation_m);
+    }
     if (!error) return;
     rotation_deg.push_back(error->rotation_deg);
     if (error->translation_direction_deg) translation_deg.push_back(*error->translation_direction_deg);
@@ -56,8 +76,11 @@ struct Accumulator {
     PoseErrorSummary s;
     s.loops = loops;
     s.loops_with_pose = loops_with_pose;
-    s.rotation_deg = Summarise(rotation_deg);
-    s.translation_direction_deg = Summarise(translation_deg);
+    s.rotation_deg = SummariseAngles(rotation_deg);
+    s.translation_direction_deg = SummariseAngles(translation_deg);
+    s.loops_with_metric_pose = loops_with_metric_pose;
+    s.metric_rotation_deg = SummariseAngles(metric_rotation_deg);
+    s.metric_translation_m = SummariseDistances(metric_translation_m);
     return s;
   }
 };
@@ -81,6 +104,19 @@ std::optional<RelativePoseError> LoopPoseError(const LoopRelativePose& loop, con
   return e;
 }
 
+std::optional<MetricPoseError> LoopMetricPoseError(const LoopRelativePose& loop, const Frame& query, const Frame& match) {
+  if (!loop.has_metric_pose) return std::nullopt;
+  if (!loop.metric_rotation.allFinite() || !loop.metric_translation.allFinite())
+    throw InvalidArgumentError("loop " + std::to_string(loop.query) + " -> " + std::to_string(loop.match) + ": the metric pose is not finite");
+  if (!query.has_position || !query.has_orientation || !match.has_position || !match.has_orientation) return std::nullopt;
+  const Eigen::Matrix3d r_wq = query.orientation.normalized().toRotationMatrix();
+  const Eigen::Matrix3d r_wm = match.orientation.normalized().toRotationMatrix();
+  MetricPoseError e;
+  e.rotation_deg = RotationAngleDeg(loop.metric_rotation * (r_wm.transpose() * r_wq).transpose());
+  e.translation_m = (loop.metric_translation - r_wm.transpose() * (query.position - match.position)).norm();
+  return e;
+}
+
 LoopPoseEvaluation EvaluateLoopPoses(const std::vector<LoopRelativePose>& loops, const std::vector<Frame>& frames,
                                      const GroundTruth& gt) {
   const int n = std::min(static_cast<int>(frames.size()), gt.num_frames());
@@ -92,9 +128,12 @@ LoopPoseEvaluation EvaluateLoopPoses(const std::vector<LoopRelativePose>& loops,
                                    " names frame " + std::to_string(f) + ", outside 0.." + std::to_string(n - 1));
       }
     }
-    const auto error = LoopPoseError(loop, frames[static_cast<std::size_t>(loop.query)], frames[static_cast<std::size_t>(loop.match)]);
-    all_loops.Add(loop, error);
-    if (gt.IsTrueLoop(loop.query, loop.match)) true_loops.Add(loop, error);
+    const Frame& query = frames[static_cast<std::size_t>(loop.query)];
+    const Frame& match = frames[static_cast<std::size_t>(loop.match)];
+    const auto error = LoopPoseError(loop, query, match);
+    const auto metric = LoopMetricPoseError(loop, query, match);
+    all_loops.Add(loop, error, metric);
+    if (gt.IsTrueLoop(loop.query, loop.match)) true_loops.Add(loop, error, metric);
   }
   return {true_loops.Summary(), all_loops.Summary()};
 }

@@ -50,7 +50,8 @@ struct OdometryCost {
   double inv_sigma_t, inv_sigma_r;
 };
 
-// A loop query q -> match m: rotation R (query -> match camera) and unit direction t.
+// A loop query q -> match m: rotation R (query -> match camera) and unit direction t, or (metric)
+// the translation t in metres.
 struct LoopCost {
   LoopCost(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& direction, const PoseGraphOptions& options)
       : rotation_inverse(rotation.conjugate()),
@@ -58,6 +59,13 @@ struct LoopCost {
         inv_sigma_r(1.0 / (options.loop_rotation_sigma_deg * kDegToRad)),
         inv_sigma_d(1.0 / (options.loop_direction_sigma_deg * kDegToRad)),
         d0_sq(options.loop_direction_full_weight_m * options.loop_direction_full_weight_m) {}
+  LoopCost(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& translation_m, const PoseGraphOptions& options, bool)
+      : LoopCost(rotation, translation_m.normalized(), options) {
+    metric = true;
+    translation = translation_m;
+    inv_sigma_r = 1.0 / (options.loop_metric_rotation_sigma_deg * kDegToRad);
+    inv_sigma_t = 1.0 / options.loop_metric_translation_sigma_m;
+  }
 
   template <typename T>
   bool operator()(const T* qq_ptr, const T* cq_ptr, const T* qm_ptr, const T* cm_ptr, T* residual) const {
@@ -66,6 +74,13 @@ struct LoopCost {
     const Eigen::Quaternion<T> error = rotation_inverse.cast<T>() * (qm.conjugate() * qq);
     QuaternionToAngleAxis(error, residual);
     const Eigen::Matrix<T, 3, 1> d = qm.conjugate() * (cq - cm);
+    if (metric) {
+      for (int a = 0; a < 3; ++a) {
+        residual[a] *= T(inv_sigma_r);
+        residual[3 + a] = (d[a] - T(translation[a])) * T(inv_sigma_t);
+      }
+      return true;
+    }
     const T norm_sq = d.squaredNorm() + T(kTiny * kTiny);
     const T norm = sqrt(norm_sq);
     const T weight = norm / sqrt(norm_sq + T(d0_sq));
@@ -79,6 +94,9 @@ struct LoopCost {
   Eigen::Quaterniond rotation_inverse;
   Eigen::Vector3d direction;
   double inv_sigma_r, inv_sigma_d, d0_sq;
+  bool metric = false;
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();  // metric: metres
+  double inv_sigma_t = 0.0;
 };
 
 void CheckPositive(double value, const char* name, const char* unit, std::string* errors) {
@@ -92,6 +110,7 @@ double AngleDeg(const Eigen::Quaterniond& q) { return Eigen::AngleAxisd(q.normal
 struct LoopErrors {
   double rotation_deg = 0.0;
   double direction_deg = 0.0;
+  double translation_m = 0.0;  // metric loops
   double sigmas = 0.0;
 };
 
@@ -106,6 +125,7 @@ LoopErrors EvaluateLoop(const LoopCost& cost, const double* qq, const double* cq
   e.rotation_deg = AngleDeg(cost.rotation_inverse * (mm.conjugate() * mq));
   const Eigen::Vector3d d = mm.conjugate() * (pq - pm);
   e.direction_deg = d.norm() < kTiny ? 0.0 : std::acos(std::clamp(d.normalized().dot(cost.direction), -1.0, 1.0)) / kDegToRad;
+  if (cost.metric) e.translation_m = (d - cost.translation).norm();
   return e;
 }
 
@@ -156,6 +176,8 @@ void PoseGraphOptions::Check() const {
   CheckPositive(loop_rotation_sigma_deg, "loop_rotation_sigma_deg", "deg", &errors);
   CheckPositive(loop_direction_sigma_deg, "loop_direction_sigma_deg", "deg", &errors);
   CheckPositive(loop_direction_full_weight_m, "loop_direction_full_weight_m", "m", &errors);
+  CheckPositive(loop_metric_rotation_sigma_deg, "loop_metric_rotation_sigma_deg", "deg", &errors);
+  CheckPositive(loop_metric_translation_sigma_m, "loop_metric_translation_sigma_m", "m", &errors);
   CheckPositive(loop_loss_scale, "loop_loss_scale", "sigmas", &errors);
   CheckPositive(loop_loss_initial_scale, "loop_loss_initial_scale", "sigmas", &errors);
   CheckPositive(outlier_sigmas, "outlier_sigmas", "sigmas", &errors);
@@ -184,6 +206,8 @@ PoseGraphResult OptimizePoseGraph(const std::vector<Eigen::Isometry3d>& odometry
     if (loop.query == loop.match) throw InvalidArgumentError(which + " joins a pose to itself");
     if (loop.has_pose && (!loop.rotation.allFinite() || !loop.translation.allFinite() || loop.translation.norm() < 1e-12))
       throw InvalidArgumentError(which + ": the rotation or translation is not finite, or the translation is zero");
+    if (loop.has_metric_pose && (!loop.metric_rotation.allFinite() || !loop.metric_translation.allFinite()))
+      throw InvalidArgumentError(which + ": the metric pose is not finite");
   }
 
   // Parameters: per pose a quaternion (x, y, z, w) and the camera centre.
@@ -235,18 +259,25 @@ PoseGraphResult OptimizePoseGraph(const std::vector<Eigen::Isometry3d>& odometry
     PoseGraphLoopOutcome& outcome = result.loops[l];
     outcome.query = loop.query;
     outcome.match = loop.match;
-    if (!loop.has_pose) {
+    const bool metric = options.use_metric_loops && loop.has_metric_pose;
+    if (!loop.has_pose && !metric) {
       ++result.loops_without_pose;
       continue;
     }
-    const Eigen::Quaterniond rotation = Eigen::Quaterniond(loop.rotation).normalized();
-    const Eigen::Vector3d direction = loop.translation.normalized();
-    loop_costs[l] = std::make_unique<LoopCost>(rotation, direction, options);
+    if (metric) {
+      loop_costs[l] = std::make_unique<LoopCost>(Eigen::Quaterniond(loop.metric_rotation).normalized(), loop.metric_translation,
+                                                 options, true);
+      ++result.loops_metric;
+    } else {
+      loop_costs[l] = std::make_unique<LoopCost>(Eigen::Quaterniond(loop.rotation).normalized(), loop.translation.normalized(), options);
+    }
     const LoopErrors before = EvaluateLoop(*loop_costs[l], q(loop.query), c(loop.query), q(loop.match), c(loop.match));
     outcome.used = true;
+    outcome.metric = metric;
     outcome.rotation_error_before_deg = before.rotation_deg;
     outcome.direction_error_before_deg = before.direction_deg;
-    auto* cost = new ceres::AutoDiffCostFunction<LoopCost, 6, 4, 3, 4, 3>(new LoopCost(rotation, direction, options));
+    outcome.translation_error_before_m = before.translation_m;
+    auto* cost = new ceres::AutoDiffCostFunction<LoopCost, 6, 4, 3, 4, 3>(new LoopCost(*loop_costs[l]));
     loop_blocks[l] = problem.AddResidualBlock(cost, loop_loss, q(loop.query), c(loop.query), q(loop.match), c(loop.match));
     ++result.loops_used;
   }
@@ -302,6 +333,7 @@ PoseGraphResult OptimizePoseGraph(const std::vector<Eigen::Isometry3d>& odometry
     const LoopErrors after = EvaluateLoop(*loop_costs[l], q(loop.query), c(loop.query), q(loop.match), c(loop.match));
     result.loops[l].rotation_error_after_deg = after.rotation_deg;
     result.loops[l].direction_error_after_deg = after.direction_deg;
+    result.loops[l].translation_error_after_m = after.translation_m;
   }
 
   result.poses.resize(static_cast<std::size_t>(n));
