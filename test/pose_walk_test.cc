@@ -299,8 +299,9 @@ TEST(Localise, WithOdometryALaneFiveMetresBesideIsTooFarAndTwoAndAHalfIsALoop) {
   // without that drift).
   EXPECT_LE(far.max_distance_error_m, 0.6);
   // The bent street turns the absolute pose by up to that 1.1 degrees and moves it sideways and
-  // along the street: 0.7 m (0.12 m in the same lane).
-  EXPECT_LE(far.max_metric_translation_error_m, 0.8);
+  // along the street, the more the wider the old pairs (up to 12 m apart): 0.87 m (0.12 m in the
+  // same lane, 0.71 m with pairs up to 8 m apart).
+  EXPECT_LE(far.max_metric_translation_error_m, 1.0);
   EXPECT_LE(far.max_metric_rotation_error_deg, 1.5);
   const LocaliseOutcome near = Localise(2.5, true);
   ASSERT_GE(near.loop_distances.size(), 10u);

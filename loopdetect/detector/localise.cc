@@ -264,10 +264,13 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
   auto flat = [&](const Eigen::Vector3d& x) -> Eigen::Vector3d { return x - x.dot(up) * up; };
 
   // Old frames in frame order (a step at the end of the old path returns the candidate itself).
-  // With odometry two steps each way: pairs of old frames up to two loop distances apart give the
-  // points of a forward camera the parallax that one step leaves to few of them.
+  // With odometry three steps each way: pairs of old frames up to three loop distances apart give
+  // the points of a forward camera the parallax that one step leaves to few of them.
   std::vector<std::int64_t> frames = {step(candidate, -1), candidate, step(candidate, 1)};
-  if (metric) frames = {step(frames[0], -1), frames[0], candidate, frames[2], step(frames[2], 1)};
+  if (metric) {
+    const std::int64_t a = step(frames[0], -1), b = step(frames[2], 1);
+    frames = {step(a, -1), a, frames[0], candidate, frames[2], b, step(b, 1)};
+  }
   frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
   internal::RayIntersection where;
   internal::CameraPose query_pose;  // with odometry: the query camera in the odometry's frame
