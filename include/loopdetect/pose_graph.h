@@ -106,7 +106,7 @@ struct PoseGraphOptions {
 struct PoseGraphLoopOutcome {
   int query = 0;
   int match = 0;
-  bool used = false;     // has a pose and entered the graph (false: has_pose was false)
+  bool used = false;     // entered the graph (false: no pose, nor a metric one in use)
   bool outlier = false;  // flagged after the graduated solves by its residual
   bool metric = false;   // entered with its metric pose (use_metric_loops)
   // Errors of the loop's measurement against the poses before (the odometry) and after the
