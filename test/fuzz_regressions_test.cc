@@ -17,6 +17,7 @@
 #include "loopdetect/vocabulary.h"
 #include "loopdetect/vocabulary/vocabulary_access.h"
 #include "test/fixture_util.h"
+#include "test/fuzz/fuzz_fixtures.h"
 #include "test/test_util.h"
 
 namespace loopdetect {
@@ -62,6 +63,23 @@ TEST(FuzzRegressions, EmptyArraysInDatabaseAndCheckpointFilesLoad) {
 // fuzz_vocabulary_dbow2: OpenCV's YAML parser throws std::length_error (not cv::Exception) for a
 // key that is only ':' (minimised from a 1368-byte mutation of a valid file); it escaped as an
 // untyped exception. Now a FormatError naming the file.
+// The checkpoint seeds of fuzz_checkpoint must be of the current format, or the fuzzer stops at
+// the version check (they were format 5 until session 11, two formats behind): each loads into
+// the index it was written by, with its six frames.
+TEST(FuzzRegressions, TheCheckpointSeedsAreOfTheCurrentFormat) {
+  const std::string dir = std::string(LOOPDETECT_SOURCE_DIR) + "/test/fuzz/corpus/fuzz_checkpoint/";
+  const std::vector<std::string> seeds = {"six_frames.ldck", "six_frames_hashbow.ldck", "six_frames_hbst.ldck"};
+  for (int which = 0; which < fuzz::kFuzzIndexes; ++which) {
+    const LoopDetector detector =
+        LoopDetector::Load(dir + seeds[static_cast<std::size_t>(which)], fuzz::FuzzIndex(which), fuzz::FuzzDetectorOptions(), {},
+                           fuzz::FuzzIntrinsics());
+    EXPECT_EQ(detector.num_frames(), 6u) << seeds[static_cast<std::size_t>(which)];
+  }
+  EXPECT_EQ(LoopDetector::Load(dir + "empty.ldck", fuzz::FuzzIndex(0), fuzz::FuzzDetectorOptions(), {}, fuzz::FuzzIntrinsics())
+                .num_frames(),
+            0u);
+}
+
 TEST(FuzzRegressions, OpenCvStandardExceptionsBecomeFormatErrors) {
   test::TempDir dir;
   const std::string path = dir.file("voc.yml");
