@@ -85,6 +85,20 @@ struct Accumulator {
   }
 };
 
+
+// The true pose of the query camera in the match camera's frame, X_match = rotation X_query +
+// translation (metres); nothing when a frame lacks its ground-truth position or orientation.
+struct TruePose {
+  Eigen::Matrix3d rotation;
+  Eigen::Vector3d translation;
+};
+std::optional<TruePose> TrueRelativePose(const Frame& query, const Frame& match) {
+  if (!query.has_position || !query.has_orientation || !match.has_position || !match.has_orientation) return std::nullopt;
+  const Eigen::Matrix3d r_wm = match.orientation.normalized().toRotationMatrix();
+  return TruePose{r_wm.transpose() * query.orientation.normalized().toRotationMatrix(),
+                  r_wm.transpose() * (query.position - match.position)};
+}
+
 }  // namespace
 
 std::optional<RelativePoseError> LoopPoseError(const LoopRelativePose& loop, const Frame& query, const Frame& match) {
@@ -93,14 +107,11 @@ std::optional<RelativePoseError> LoopPoseError(const LoopRelativePose& loop, con
   if (!loop.rotation.allFinite() || !loop.translation.allFinite())
     throw InvalidArgumentError(name + ": the relative pose is not finite");
   if (loop.translation.norm() == 0.0) throw InvalidArgumentError(name + ": the translation is zero (no direction)");
-  if (!query.has_position || !query.has_orientation || !match.has_position || !match.has_orientation) return std::nullopt;
-  const Eigen::Matrix3d r_wq = query.orientation.normalized().toRotationMatrix();
-  const Eigen::Matrix3d r_wm = match.orientation.normalized().toRotationMatrix();
-  const Eigen::Matrix3d r_gt = r_wm.transpose() * r_wq;
+  const std::optional<TruePose> truth = TrueRelativePose(query, match);
+  if (!truth) return std::nullopt;
   RelativePoseError e;
-  e.rotation_deg = RotationAngleDeg(loop.rotation * r_gt.transpose());
-  const Eigen::Vector3d baseline = query.position - match.position;
-  if (baseline.norm() >= kMinBaselineM) e.translation_direction_deg = AngleDeg(loop.translation, r_wm.transpose() * baseline);
+  e.rotation_deg = RotationAngleDeg(loop.rotation * truth->rotation.transpose());
+  if (truth->translation.norm() >= kMinBaselineM) e.translation_direction_deg = AngleDeg(loop.translation, truth->translation);
   return e;
 }
 
@@ -108,12 +119,11 @@ std::optional<MetricPoseError> LoopMetricPoseError(const LoopRelativePose& loop,
   if (!loop.has_metric_pose) return std::nullopt;
   if (!loop.metric_rotation.allFinite() || !loop.metric_translation.allFinite())
     throw InvalidArgumentError("loop " + std::to_string(loop.query) + " -> " + std::to_string(loop.match) + ": the metric pose is not finite");
-  if (!query.has_position || !query.has_orientation || !match.has_position || !match.has_orientation) return std::nullopt;
-  const Eigen::Matrix3d r_wq = query.orientation.normalized().toRotationMatrix();
-  const Eigen::Matrix3d r_wm = match.orientation.normalized().toRotationMatrix();
+  const std::optional<TruePose> truth = TrueRelativePose(query, match);
+  if (!truth) return std::nullopt;
   MetricPoseError e;
-  e.rotation_deg = RotationAngleDeg(loop.metric_rotation * (r_wm.transpose() * r_wq).transpose());
-  e.translation_m = (loop.metric_translation - r_wm.transpose() * (query.position - match.position)).norm();
+  e.rotation_deg = RotationAngleDeg(loop.metric_rotation * truth->rotation.transpose());
+  e.translation_m = (loop.metric_translation - truth->translation).norm();
   return e;
 }
 

@@ -59,12 +59,14 @@ struct LoopCost {
         inv_sigma_r(1.0 / (options.loop_rotation_sigma_deg * kDegToRad)),
         inv_sigma_d(1.0 / (options.loop_direction_sigma_deg * kDegToRad)),
         d0_sq(options.loop_direction_full_weight_m * options.loop_direction_full_weight_m) {}
-  LoopCost(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& translation_m, const PoseGraphOptions& options, bool)
-      : LoopCost(rotation, translation_m.normalized(), options) {
-    metric = true;
-    translation = translation_m;
-    inv_sigma_r = 1.0 / (options.loop_metric_rotation_sigma_deg * kDegToRad);
-    inv_sigma_t = 1.0 / options.loop_metric_translation_sigma_m;
+  // A metric loop: the translation in metres with its own sigmas.
+  static LoopCost Metric(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& translation_m, const PoseGraphOptions& options) {
+    LoopCost cost(rotation, translation_m.normalized(), options);
+    cost.metric = true;
+    cost.translation = translation_m;
+    cost.inv_sigma_r = 1.0 / (options.loop_metric_rotation_sigma_deg * kDegToRad);
+    cost.inv_sigma_t = 1.0 / options.loop_metric_translation_sigma_m;
+    return cost;
   }
 
   template <typename T>
@@ -265,8 +267,8 @@ PoseGraphResult OptimizePoseGraph(const std::vector<Eigen::Isometry3d>& odometry
       continue;
     }
     if (metric) {
-      loop_costs[l] = std::make_unique<LoopCost>(Eigen::Quaterniond(loop.metric_rotation).normalized(), loop.metric_translation,
-                                                 options, true);
+      loop_costs[l] = std::make_unique<LoopCost>(
+          LoopCost::Metric(Eigen::Quaterniond(loop.metric_rotation).normalized(), loop.metric_translation, options));
       ++result.loops_metric;
     } else {
       loop_costs[l] = std::make_unique<LoopCost>(Eigen::Quaterniond(loop.rotation).normalized(), loop.translation.normalized(), options);
