@@ -56,7 +56,8 @@ run_target() {
   local rc=0
   # -rss_limit_mb also caps single allocations (-malloc_limit_mb defaults to it): a size field
   # trusted before it is checked against the file shows up as an out-of-memory finding.
-  ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
+  # intercept_tls_get_addr=0: see tools/sanitize.sh (the runtime's TLS heuristic kills LSan's tracer).
+  ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:intercept_tls_get_addr=0}" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
     "$build/fuzz/$name" "$corpus" "test/fuzz/corpus/$name" -max_total_time="$seconds" -max_len="$(max_len "$name")" \
     -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 -artifact_prefix="$artifacts/" \
     >"$build/$name.log" 2>&1 || rc=$?
