@@ -171,6 +171,34 @@ py::tuple FeaturesToArrays(const Features& features) {
   return py::make_tuple(keypoints, descriptors);
 }
 
+// A frame's odometry pose as KITTI writes it: camera-to-world [R | c], (3, 4) or (4, 4) with
+// the last row 0 0 0 1, metres. The rotation block must be one (orthonormal within 1e-3, as the
+// dataset readers require of odometry files, det > 0).
+std::optional<OdometryPose> OdometryOf(const py::object& object) {
+  if (object.is_none()) return std::nullopt;
+  const py::array any = py::array::ensure(object);
+  if (!any || any.dtype().kind() == 'O' || any.dtype().kind() == 'U' || any.dtype().kind() == 'S')
+    throw InvalidArgumentError("odometry: expected a numeric (3, 4) or (4, 4) camera-to-world matrix [R | c]");
+  const auto m = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(any);
+  if (m.ndim() != 2 || m.shape(1) != 4 || !(m.shape(0) == 3 || m.shape(0) == 4))
+    throw InvalidArgumentError("odometry: expected shape (3, 4) or (4, 4) (camera-to-world [R | c]), got " + ShapeText(any));
+  const auto v = m.unchecked<2>();
+  Eigen::Matrix3d rotation;
+  Eigen::Vector3d centre;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) rotation(r, c) = v(r, c);
+    centre[r] = v(r, 3);
+  }
+  if (!rotation.allFinite() || !centre.allFinite()) throw InvalidArgumentError("odometry: not finite");
+  if (m.shape(0) == 4 && !(v(3, 0) == 0.0 && v(3, 1) == 0.0 && v(3, 2) == 0.0 && v(3, 3) == 1.0))
+    throw InvalidArgumentError("odometry: the last row of a (4, 4) pose must be 0 0 0 1");
+  const double orthonormality = (rotation * rotation.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (orthonormality >= 1e-3 || rotation.determinant() <= 0.0)
+    throw InvalidArgumentError("odometry: the 3x3 block is not a rotation (|R R^T - I| = " + std::to_string(orthonormality) +
+                               ", det " + std::to_string(rotation.determinant()) + ")");
+  return OdometryPose{Eigen::Quaterniond(rotation).normalized(), centre};
+}
+
 std::optional<CameraIntrinsics> IntrinsicsOf(const py::object& object) {
   if (object.is_none()) return std::nullopt;
   const auto values = object.cast<std::vector<double>>();
@@ -303,6 +331,18 @@ void BindResult(py::module_& m) {
       .def_property_readonly("rotation_quaternion", [](const Result& x) { return VectorArray(cli::LoopPoseColumns(x.r.verification).quaternion); },
                              "loops.csv rotation_qw, qx, qy, qz")
       .def_property_readonly("localisation_views", [](const Result& x) { return x.r.localisation_views; })
+      .def_property_readonly("localisation_metric", [](const Result& x) { return x.r.localisation_metric; },
+                             "loop_distance and path_offset are metres (odometry), not old-frame steps")
+      .def_property_readonly("has_metric_pose", [](const Result& x) { return x.r.has_metric_pose; },
+                             "mode 'localise' with odometry: metric_rotation / metric_translation are set")
+      .def_property_readonly("metric_rotation", [](const Result& x) -> py::object {
+        if (!x.r.has_metric_pose) return py::none();
+        return MatrixArray(x.r.metric_rotation);
+      }, "(3, 3): X_candidate = R X_query + t with metric scale (None without a metric pose)")
+      .def_property_readonly("metric_translation", [](const Result& x) -> py::object {
+        if (!x.r.has_metric_pose) return py::none();
+        return VectorArray(x.r.metric_translation);
+      }, "(3,) metres (None without a metric pose)")
       .def_property_readonly("loop_distance", [](const Result& x) { return x.r.loop_distance; })
       .def_property_readonly("path_offset", [](const Result& x) { return x.r.path_offset; })
       .def_property_readonly("confirmed_frame", [](const Result& x) { return x.r.confirmed_frame; })
@@ -463,39 +503,44 @@ class Detector {
     return std::make_unique<Detector>(std::move(s.config), std::move(s.vocabulary), s.intrinsics, std::move(*detector));
   }
 
-  Result Process(const py::object& image, double timestamp_s) {
+  Result Process(const py::object& image, double timestamp_s, const py::object& odometry) {
     const auto pixels = ImageArray(image);
     const cv::Mat mat = MatOf(pixels);
+    const std::optional<OdometryPose> pose = OdometryOf(odometry);
     py::gil_scoped_release release;
-    return Result{detector_.Process(mat, timestamp_s)};
+    return Result{detector_.Process(mat, timestamp_s, pose)};
   }
 
   Result ProcessFeatures(const py::object& keypoints, const py::object& descriptors, double timestamp_s,
-                         const std::optional<std::pair<int, int>>& image_size) {
+                         const std::optional<std::pair<int, int>>& image_size, const py::object& odometry) {
     Features features = FeaturesOf(keypoints, descriptors, image_size ? image_size->first : 0, image_size ? image_size->second : 0);
+    const std::optional<OdometryPose> pose = OdometryOf(odometry);
     py::gil_scoped_release release;
-    return Result{detector_.Process(std::move(features), timestamp_s)};
+    return Result{detector_.Process(std::move(features), timestamp_s, pose)};
   }
 
   // The embedding calls (caller keyframe ids, add-only, query-only): features as in
   // process_features.
   Result ProcessKeyframe(KeyframeId id, const py::object& keypoints, const py::object& descriptors, double timestamp_s,
-                         const std::optional<std::pair<int, int>>& image_size) {
+                         const std::optional<std::pair<int, int>>& image_size, const py::object& odometry) {
     Features features = FeaturesOf(keypoints, descriptors, image_size ? image_size->first : 0, image_size ? image_size->second : 0);
+    const std::optional<OdometryPose> pose = OdometryOf(odometry);
     py::gil_scoped_release release;
-    return Result{detector_.ProcessKeyframe(id, std::move(features), timestamp_s)};
+    return Result{detector_.ProcessKeyframe(id, std::move(features), timestamp_s, pose)};
   }
   void AddKeyframe(KeyframeId id, const py::object& keypoints, const py::object& descriptors, double timestamp_s,
-                   const std::optional<std::pair<int, int>>& image_size) {
+                   const std::optional<std::pair<int, int>>& image_size, const py::object& odometry) {
     Features features = FeaturesOf(keypoints, descriptors, image_size ? image_size->first : 0, image_size ? image_size->second : 0);
+    const std::optional<OdometryPose> pose = OdometryOf(odometry);
     py::gil_scoped_release release;
-    detector_.AddKeyframe(id, std::move(features), timestamp_s);
+    detector_.AddKeyframe(id, std::move(features), timestamp_s, pose);
   }
   Result Query(const py::object& keypoints, const py::object& descriptors, double timestamp_s,
-               const std::optional<std::pair<int, int>>& image_size) const {
+               const std::optional<std::pair<int, int>>& image_size, const py::object& odometry) const {
     const Features features = FeaturesOf(keypoints, descriptors, image_size ? image_size->first : 0, image_size ? image_size->second : 0);
+    const std::optional<OdometryPose> pose = OdometryOf(odometry);
     py::gil_scoped_release release;
-    return Result{detector_.Query(features, timestamp_s)};
+    return Result{detector_.Query(features, timestamp_s, pose)};
   }
   std::int64_t FrameOfKeyframe(KeyframeId id) const { return detector_.FrameOfKeyframe(id); }
   KeyframeId KeyframeIdOf(std::int64_t frame) const {
@@ -547,21 +592,25 @@ void BindDetector(py::module_& m) {
                   "index or vocabulary is refused: FormatError)")
       // Keyframes with the caller's ids, add-only and query-only (LoopDetector's embedding API).
       .def("process_keyframe", &Detector::ProcessKeyframe, "id"_a, "keypoints"_a, "descriptors"_a, "timestamp_s"_a,
-           "image_size"_a = py::none(), "Query, then add the keyframe with the caller's id (unique, >= 0)")
+           "image_size"_a = py::none(), "odometry"_a = py::none(),
+           "Query, then add the keyframe with the caller's id (unique, >= 0); odometry as in process_features")
       .def("add_keyframe", &Detector::AddKeyframe, "id"_a, "keypoints"_a, "descriptors"_a, "timestamp_s"_a,
-           "image_size"_a = py::none(), "Add without querying (its result status is 'not_queried')")
+           "image_size"_a = py::none(), "odometry"_a = py::none(), "Add without querying (its result status is 'not_queried')")
       .def("query", &Detector::Query, "keypoints"_a, "descriptors"_a, "timestamp_s"_a, "image_size"_a = py::none(),
+           "odometry"_a = py::none(),
            "The decision process_features would take now; changes nothing (confirm_window does not apply)")
       .def("frame_of_keyframe", &Detector::FrameOfKeyframe, "id"_a, "The frame number of keyframe `id`, -1 if unknown")
       .def("keyframe_id", &Detector::KeyframeIdOf, "frame"_a, "The keyframe id of frame number `frame`")
       // Frame by frame.
-      .def("process", &Detector::Process, "image"_a, "timestamp_s"_a,
+      .def("process", &Detector::Process, "image"_a, "timestamp_s"_a, "odometry"_a = py::none(),
            "Extracts ORB features of a uint8 (H, W) grey or (H, W, 3) BGR image and decides (the GIL is released). "
-           "Timestamps must not decrease.")
+           "Timestamps must not decrease; odometry as in process_features.")
       .def("process_features", &Detector::ProcessFeatures, "keypoints"_a, "descriptors"_a, "timestamp_s"_a,
-           "image_size"_a = py::none(),
+           "image_size"_a = py::none(), "odometry"_a = py::none(),
            "Decides on given features: keypoints (N, 2) x, y or (N, 6) / (N, 7) x, y, size, angle, response, octave[, "
-           "class_id], descriptors (N, 32) uint8; image_size (width, height) is only stored")
+           "class_id], descriptors (N, 32) uint8; image_size (width, height) is only stored. odometry: the frame's "
+           "camera-to-world pose from the system's odometry, (3, 4) or (4, 4) [R | c] in metres (a KITTI pose line); "
+           "detector.mode 'localise' puts the loop in metres with it (Result.has_metric_pose)")
       // State.
       .def("save", &Detector::Save, "path"_a, "Checkpoint (atomic); Detector.load continues exactly")
       .def("__len__", &Detector::num_frames)

@@ -272,7 +272,7 @@ class LoopDetector {
   // Extracts ORB features and processes them (query, then add). Timestamps must not decrease.
   // The frame's keyframe id is its frame number (InvalidArgumentError when a keyframe already
   // has that id).
-  DetectionResult Process(const cv::Mat& image, double timestamp_s);
+  DetectionResult Process(const cv::Mat& image, double timestamp_s, const std::optional<OdometryPose>& odometry = std::nullopt);
   // Processes already extracted features (e.g. from the SLAM front end, or extracted on another
   // thread: see `loopdetect run`, which extracts frame t+1 while frame t is processed).
   DetectionResult Process(Features features, double timestamp_s, double features_ms = 0.0);

@@ -330,10 +330,10 @@ LoopDetector::~LoopDetector() = default;
 LoopDetector::LoopDetector(LoopDetector&&) noexcept = default;
 LoopDetector& LoopDetector::operator=(LoopDetector&&) noexcept = default;
 
-DetectionResult LoopDetector::Process(const cv::Mat& image, double timestamp_s) {
+DetectionResult LoopDetector::Process(const cv::Mat& image, double timestamp_s, const std::optional<OdometryPose>& odometry) {
   const auto start = std::chrono::steady_clock::now();
   Features features = impl_->extractor.Extract(image);
-  return Process(std::move(features), timestamp_s, internal::MillisecondsSince(start));
+  return Process(std::move(features), timestamp_s, odometry, internal::MillisecondsSince(start));
 }
 
 DetectionResult LoopDetector::Process(Features features, double timestamp_s, double features_ms) {
