@@ -25,6 +25,7 @@
 #include "loopdetect/errors.h"
 #include "loopdetect/features.h"
 #include "loopdetect/loop_detector.h"
+#include "loopdetect/pose_formats.h"
 #include "loopdetect/scoring.h"
 #include "loopdetect/vocabulary.h"
 #include "tools/benchmark_config.h"
@@ -172,8 +173,8 @@ py::tuple FeaturesToArrays(const Features& features) {
 }
 
 // A frame's odometry pose as KITTI writes it: camera-to-world [R | c], (3, 4) or (4, 4) with
-// the last row 0 0 0 1, metres. The rotation block must be one (orthonormal within 1e-3, as the
-// dataset readers require of odometry files, det > 0).
+// the last row 0 0 0 1, metres. The rotation block must be one, as the odometry file reader
+// requires (RotationOfBlock).
 std::optional<OdometryPose> OdometryOf(const py::object& object) {
   if (object.is_none()) return std::nullopt;
   const py::array any = py::array::ensure(object);
@@ -192,11 +193,11 @@ std::optional<OdometryPose> OdometryOf(const py::object& object) {
   if (!rotation.allFinite() || !centre.allFinite()) throw InvalidArgumentError("odometry: not finite");
   if (m.shape(0) == 4 && !(v(3, 0) == 0.0 && v(3, 1) == 0.0 && v(3, 2) == 0.0 && v(3, 3) == 1.0))
     throw InvalidArgumentError("odometry: the last row of a (4, 4) pose must be 0 0 0 1");
-  const double orthonormality = (rotation * rotation.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (orthonormality >= 1e-3 || rotation.determinant() <= 0.0)
-    throw InvalidArgumentError("odometry: the 3x3 block is not a rotation (|R R^T - I| = " + std::to_string(orthonormality) +
-                               ", det " + std::to_string(rotation.determinant()) + ")");
-  return OdometryPose{Eigen::Quaterniond(rotation).normalized(), centre};
+  const std::optional<Eigen::Quaterniond> orientation = RotationOfBlock(rotation);
+  if (!orientation)
+    throw InvalidArgumentError("odometry: the 3x3 block is not a rotation (orthonormal within 1e-3, det > 0), det " +
+                               std::to_string(rotation.determinant()));
+  return OdometryPose{*orientation, centre};
 }
 
 std::optional<CameraIntrinsics> IntrinsicsOf(const py::object& object) {

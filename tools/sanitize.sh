@@ -18,10 +18,9 @@ export LOOPDETECT_NO_PROGRESS=1
 # intercept_tls_get_addr=0: the __tls_get_addr interceptor of GCC <= 13 / LLVM <= 16 (Debian 12
 # has GCC 12) takes a dynamic TLS block that happens to start 16 bytes into a page for a glibc
 # 2.19 header and reads a bogus range from the two words before it; LeakSanitizer's tracer then
-# dies scanning that range at exit ("Tracer caught signal 11"), with no leak found. It hit
-# 24 of 200 runs of BenchmarkCli.RunsTheHolidaysAndOxfordLayoutsWithQueryRegions under load (4
-# in parallel), 0 of 200 with the interceptor off. Off, LeakSanitizer does not scan dynamic TLS
-# blocks: that can only add leak reports (fewer roots), never hide one.
+# dies scanning that range at exit ("Tracer caught signal 11"), with no leak found (README,
+# "Reliability"). Off, LeakSanitizer does not scan dynamic TLS blocks: that can only add leak
+# reports (fewer roots), never hide one.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:check_initialization_order=1:strict_init_order=1:intercept_tls_get_addr=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export LSAN_OPTIONS="suppressions=$PWD/tools/lsan.supp:print_suppressions=0"

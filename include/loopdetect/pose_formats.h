@@ -3,6 +3,7 @@
 // Every error is a FormatError or IoError whose message starts with "<file>:<line>: ".
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -66,6 +67,9 @@ struct PoseSample {
 // p[0..2], p[4..6], p[8..10]), re-orthonormalised through the quaternion (the files print 6-9
 // digits).
 std::vector<PoseSample> ReadKittiPoses(const std::string& path);
+// The rotation of a camera-to-world 3x3 block as ReadKittiPoses takes it: the unit quaternion
+// when the block is a rotation (orthonormal within 1e-3, determinant > 0), nothing otherwise.
+std::optional<Eigen::Quaterniond> RotationOfBlock(const Eigen::Matrix3d& block);
 
 // TUM RGB-D trajectory: "timestamp tx ty tz qx qy qz qw" (8 finite numbers; the quaternion,
 // camera-to-world, is normalised),

@@ -74,6 +74,12 @@ void CsvColumns::Check() const {
   if (!errors.empty()) throw InvalidArgumentError("invalid CSV columns:" + errors);
 }
 
+std::optional<Eigen::Quaterniond> RotationOfBlock(const Eigen::Matrix3d& block) {
+  if (!((block * block.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-3 && block.determinant() > 0.0))
+    return std::nullopt;
+  return Eigen::Quaterniond(block).normalized();
+}
+
 std::vector<PoseSample> ReadKittiPoses(const std::string& path) {
   std::vector<PoseSample> samples;
   for (const TextRow& row : internal::ReadTextRows(path, ' ')) {
@@ -86,9 +92,9 @@ std::vector<PoseSample> ReadKittiPoses(const std::string& path) {
     Eigen::Matrix3d rotation;
     rotation << m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10];
     // A block that is no rotation (e.g. all zero, as some tools write for "unknown") gives none.
-    sample.has_orientation = (rotation * rotation.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-3 &&
-                             rotation.determinant() > 0.0;
-    if (sample.has_orientation) sample.orientation = Eigen::Quaterniond(rotation).normalized();
+    const std::optional<Eigen::Quaterniond> orientation = RotationOfBlock(rotation);
+    sample.has_orientation = orientation.has_value();
+    if (orientation) sample.orientation = *orientation;
     sample.line = row.line;
     samples.push_back(sample);
   }

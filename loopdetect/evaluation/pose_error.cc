@@ -85,7 +85,6 @@ struct Accumulator {
   }
 };
 
-
 // The true pose of the query camera in the match camera's frame, X_match = rotation X_query +
 // translation (metres); nothing when a frame lacks its ground-truth position or orientation.
 struct TruePose {
