@@ -273,11 +273,12 @@ py::dict PoseSummaryDict(const PoseErrorSummary& s) {
                   "translation_direction_deg"_a = AngleStatsDict(s.translation_direction_deg));
 }
 
-py::array_t<double> MatrixArray(const Eigen::Matrix3d& m) {
-  py::array_t<double> a({3, 3});
+template <typename Matrix>
+py::array_t<double> MatrixArray(const Matrix& m) {
+  py::array_t<double> a({static_cast<py::ssize_t>(m.rows()), static_cast<py::ssize_t>(m.cols())});
   auto v = a.mutable_unchecked<2>();
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) v(r, c) = m(r, c);
+  for (Eigen::Index r = 0; r < m.rows(); ++r)
+    for (Eigen::Index c = 0; c < m.cols(); ++c) v(r, c) = m(r, c);
   return a;
 }
 
@@ -344,6 +345,11 @@ void BindResult(py::module_& m) {
         if (!x.r.has_metric_pose) return py::none();
         return VectorArray(x.r.metric_translation);
       }, "(3,) metres (None without a metric pose)")
+      .def_property_readonly("metric_covariance", [](const Result& x) -> py::object {
+        if (!x.r.has_metric_pose) return py::none();
+        return MatrixArray(x.r.metric_covariance);
+      }, "(6, 6) first-order covariance of the metric pose: rotation (radians, metric_rotation @ expm(skew(d))), "
+         "then translation (metres); None without a metric pose")
       .def_property_readonly("loop_distance", [](const Result& x) { return x.r.loop_distance; })
       .def_property_readonly("path_offset", [](const Result& x) { return x.r.path_offset; })
       .def_property_readonly("confirmed_frame", [](const Result& x) { return x.r.confirmed_frame; })

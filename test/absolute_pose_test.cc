@@ -2,6 +2,7 @@
 // old cameras 2 m apart on a street along z are triangulated with their poses, and a query camera
 // that sees them is localised by its absolute pose. Exact synthetic geometry (the answers are the
 // scene's own cameras), then pixel noise and wrong correspondences.
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <vector>
@@ -151,6 +152,130 @@ TEST(AbsolutePose, TooFewOrInconsistentCorrespondencesAreNotFound) {
   std::vector<Eigen::Vector2d> random_pixels;
   for (std::size_t i = 0; i < s.world.size(); ++i) random_pixels.emplace_back(1241 * rng.Uniform(), 376 * rng.Uniform());
   EXPECT_FALSE(EstimateAbsolutePose(kCamera, s.world, random_pixels, AbsolutePoseOptions{}).found);
+}
+
+// Gaussian noise of unit variance (Box-Muller on the seeded generator).
+double Gaussian(Random* rng) {
+  const double u = std::max(rng->Uniform(), 1e-300), v = rng->Uniform();
+  return std::sqrt(-2.0 * std::log(u)) * std::cos(2.0 * kPi * v);
+}
+
+Eigen::Vector2d WithNoise(const Eigen::Vector2d& p, double sigma_px, Random* rng) {
+  const double dx = sigma_px * Gaussian(rng);
+  return {p.x() + dx, p.y() + sigma_px * Gaussian(rng)};
+}
+
+Eigen::Vector3d RotationVector(const Eigen::Matrix3d& m) {
+  const Eigen::AngleAxisd a(Eigen::Quaterniond(m).normalized());
+  return a.axis() * a.angle();
+}
+
+// The oracle is Monte Carlo: thousands of triangulations of one point under Gaussian pixel noise
+// of 1 px, their sample covariance against the first-order one.
+TEST(TriangulationCovariance, MatchesTheSpreadOfNoisyTriangulations) {
+  const CameraPose a = Camera({0, 0, 0}), b = Camera({0, 0, 2}, 3.0);
+  const Eigen::Vector3d x(6.0, -1.0, 12.0);
+  const Eigen::Matrix3d predicted = TriangulationCovariance(kCamera, a, b, x);
+  TriangulationOptions loose;  // no selection by reprojection: it would trim the tails
+  loose.max_reprojection_px = 1e9;
+  loose.min_parallax_deg = 0.01;
+  Random rng(11);
+  std::vector<Eigen::Vector3d> samples;
+  for (int i = 0; i < 4000; ++i) {
+    const std::optional<Eigen::Vector3d> t =
+        Triangulate(kCamera, a, WithNoise(*Project(kCamera, a, x), 1.0, &rng), b, WithNoise(*Project(kCamera, b, x), 1.0, &rng), loose);
+    ASSERT_TRUE(t.has_value());
+    samples.push_back(*t);
+  }
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& t : samples) mean += t / static_cast<double>(samples.size());
+  Eigen::Matrix3d sample = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& t : samples) sample += (t - mean) * (t - mean).transpose() / static_cast<double>(samples.size() - 1);
+  // The spread is mostly in depth: about 0.17 m along the ray, a few mm across it.
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(std::sqrt(sample(k, k)), std::sqrt(predicted(k, k)), 0.1 * std::sqrt(predicted(k, k))) << k;
+  const Eigen::Vector3d ray = (x - a.centre).normalized();
+  EXPECT_NEAR(std::sqrt(ray.dot(sample * ray)), std::sqrt(ray.dot(predicted * ray)), 0.1 * std::sqrt(ray.dot(predicted * ray)));
+  EXPECT_GT(std::sqrt(ray.dot(predicted * ray)), 0.05);
+  // Behind a camera: no covariance.
+  EXPECT_TRUE(TriangulationCovariance(kCamera, a, b, Eigen::Vector3d(0.0, 0.0, -5.0)).isZero(0.0));
+}
+
+// The weighted refinement and its covariance against Monte Carlo: each trial triangulates the
+// street from the old pair under fresh 1 px Gaussian noise, observes it from the query with 1 px,
+// and estimates the pose. Oracles: the true pose (errors), the trials' spread (covariance), the
+// noise itself (sigma_px).
+TEST(AbsolutePose, WeightedRefinementAndItsCovarianceAgainstNoisyTrials) {
+  const std::vector<Case> cases = Cases();
+  for (const std::size_t c : {std::size_t{2}, std::size_t{5}, std::size_t{6}}) {  // lane 3 m, parting road, crossing
+    const Case& k = cases[c];
+    const CameraPose a = Camera({0, 0, k.old_z}), b = Camera({0, 0, k.old_z + 2});
+    Random rng(21);
+    using Vector6 = Eigen::Matrix<double, 6, 1>;
+    Vector6 consensus_sq = Vector6::Zero(), weighted_sq = Vector6::Zero(), predicted = Vector6::Zero(), unweighted = Vector6::Zero();
+    std::vector<double> normalised;
+    double sigma = 0.0;
+    const int trials = 100;
+    for (int trial = 0; trial < trials; ++trial) {
+      std::vector<Eigen::Vector3d> world;
+      std::vector<Eigen::Matrix3d> covariances;
+      std::vector<Eigen::Vector2d> pixels;
+      for (const Eigen::Vector3d& x : Street(3)) {
+        const std::optional<Eigen::Vector2d> pa = Project(kCamera, a, x), pb = Project(kCamera, b, x), pq = Project(kCamera, k.query, x);
+        if (!pa || !pb || !pq || !InImage(*pa) || !InImage(*pb) || !InImage(*pq)) continue;
+        const std::optional<Eigen::Vector3d> t =
+            Triangulate(kCamera, a, WithNoise(*pa, 1.0, &rng), b, WithNoise(*pb, 1.0, &rng), TriangulationOptions{});
+        if (!t) continue;
+        world.push_back(*t);
+        covariances.push_back(TriangulationCovariance(kCamera, a, b, *t));
+        pixels.push_back(WithNoise(*pq, 1.0, &rng));
+      }
+      const AbsolutePose p = EstimateAbsolutePose(kCamera, world, pixels, AbsolutePoseOptions{}, covariances);
+      const AbsolutePose q = EstimateAbsolutePose(kCamera, world, pixels, AbsolutePoseOptions{});  // points taken as exact
+      ASSERT_TRUE(p.found && p.weighted && q.found && q.weighted) << k.name;
+      ASSERT_EQ(p.pose.centre, q.pose.centre) << k.name;  // the consensus pose does not depend on them
+      auto error = [&](const CameraPose& pose) {
+        Vector6 e;
+        e.head<3>() = RotationVector(pose.rotation.transpose() * k.query.rotation);
+        e.tail<3>() = k.query.centre - pose.centre;
+        return e;
+      };
+      consensus_sq += error(p.pose).cwiseAbs2();
+      const Vector6 e = error(p.weighted_pose);
+      weighted_sq += e.cwiseAbs2();
+      predicted += p.covariance.diagonal();
+      normalised.push_back(e.dot(p.covariance.ldlt().solve(e)));
+      const Vector6 f = error(q.weighted_pose);
+      unweighted(0) += f.dot(q.covariance.ldlt().solve(f));
+      sigma += p.sigma_px;
+    }
+    const Vector6 consensus_rms = (consensus_sq / trials).cwiseSqrt(), weighted_rms = (weighted_sq / trials).cwiseSqrt();
+    const Vector6 predicted_sd = (predicted / trials).cwiseSqrt();
+    // The weighted pose is closer to the truth than the consensus pose's 3 px inliers fitted
+    // exactly, in the lateral position (x) and the yaw (about y): 3-7x beside the old path, where
+    // most points are far and uncertain; at the crossing (near facades) 1.3x.
+    const bool far_points = c != 6;
+    EXPECT_LT(weighted_rms(1), (far_points ? 0.5 : 1.0) * consensus_rms(1)) << k.name;
+    EXPECT_LT(weighted_rms(3), (far_points ? 0.5 : 1.0) * consensus_rms(3)) << k.name;
+    // Per axis its predicted standard deviation is that of the trials within a factor 2.5 (mostly
+    // within 1.3; the parting road's yaw is 2.2x too small). Taken together
+    // (the normalised error, chi-square with 6 degrees of freedom if exact: median 5.35) it is
+    // 1.5-3x too small here: every far point's depth is biased a little outwards (the
+    // triangulation's nonlinearity, the same for all points), which no per-point covariance holds.
+    for (int axis = 0; axis < 6; ++axis) {
+      EXPECT_GT(predicted_sd(axis), weighted_rms(axis) / 2.5) << k.name << " axis " << axis;
+      EXPECT_LT(predicted_sd(axis), weighted_rms(axis) * 2.5) << k.name << " axis " << axis;
+    }
+    std::sort(normalised.begin(), normalised.end());
+    const double median = normalised[normalised.size() / 2];
+    EXPECT_GT(median, 3.0) << k.name;
+    EXPECT_LT(median, 18.0) << k.name;
+    // With the points taken as exact it is far worse where they are far: their uncertainty is
+    // what matters there.
+    if (far_points) {
+      EXPECT_GT(unweighted(0) / trials, 2.0 * median) << k.name;
+    }
+    EXPECT_NEAR(sigma / trials, 1.0, 0.1) << k.name;  // the pixels' own noise, read off the residuals
+  }
 }
 
 }  // namespace

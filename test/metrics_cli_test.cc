@@ -102,12 +102,17 @@ TEST(MetricsCli, BandsAndPoseErrorsOfTheDemoAgreeWithARecomputationFromLoopsCsv)
   ASSERT_EQ(o.exit_code, 0) << o.output;
   std::vector<std::string> header;
   const auto rows = ReadLoopsCsv(Slurp(dir.file("out/loops.csv")), &header);
-  ASSERT_GE(header.size(), 25u);
-  const std::vector<std::string> tail(header.end() - 16, header.end());
+  ASSERT_GE(header.size(), 46u);
+  const std::vector<std::string> tail(header.end() - 37, header.end() - 21);
   EXPECT_EQ(tail, (std::vector<std::string>{"rotation_deg", "rotation_qw", "rotation_qx", "rotation_qy", "rotation_qz",
                                             "localisation_views", "loop_distance", "path_offset", "has_metric_pose",
                                             "metric_tx", "metric_ty", "metric_tz", "metric_qw", "metric_qx", "metric_qy",
                                             "metric_qz"}));
+  // Then the metric pose's covariance, its upper triangle row by row.
+  EXPECT_EQ(header[header.size() - 21], "metric_cov_rx_rx");
+  EXPECT_EQ(header[header.size() - 16], "metric_cov_rx_tz");
+  EXPECT_EQ(header[header.size() - 15], "metric_cov_ry_ry");
+  EXPECT_EQ(header.back(), "metric_cov_tz_tz");
 
   // The ground truth as the README states it: 4 m, 10 s, 25 m driven.
   const std::vector<Pose> poses = ReadKittiPoses(root + "/poses/00.txt");

@@ -165,6 +165,62 @@ TEST(PoseError, MetricTranslationInMetres) {
   EXPECT_NEAR(s.all_loops.metric_translation_m.p90_m, 2.7, 1e-9);
 }
 
+// The metric pose's normalised error e^T C^-1 e, by hand. R_metric = R_gt Exp(d) with d 2 degrees
+// about z gives the rotation part e_r = -d; t = (3, 0.5, 4.6) against t_gt = (3, 0, 4) gives
+// e_t = (0, -0.5, -0.6). Diagonal C with sigmas 1 degree and (0.5, 0.25, 0.3) m: 2^2 + 2^2 + 2^2
+// = 12. With y and z correlated, C_yz = [[0.0625, 0.06], [0.06, 0.09]] (det 0.002025):
+// 4 + (0.09 0.25 - 2 0.06 0.3 + 0.0625 0.36) / 0.002025 = 4 + 4.444.
+TEST(PoseError, MetricNormalisedErrorUnderTheLoopsCovariance) {
+  const Frame match = Posed(0.0, kMatchRotation, kMatchCentre);
+  const Frame query = QueryAt(30.0, {3.0, 0.0, 4.0});
+  LoopRelativePose loop = Reported(1, 0, 0.0, 0.0);
+  loop.has_metric_pose = true;
+  loop.metric_rotation = Turn(30.0, Eigen::Vector3d::UnitY()) * Turn(2.0, Eigen::Vector3d::UnitZ());
+  loop.metric_translation = Eigen::Vector3d(3.0, 0.5, 4.6);
+  EXPECT_FALSE(LoopMetricPoseError(loop, query, match)->normalised_error.has_value());  // no covariance
+  Eigen::Matrix<double, 6, 1> sigmas;
+  sigmas << Rad(1.0), Rad(1.0), Rad(1.0), 0.5, 0.25, 0.3;
+  loop.metric_covariance = sigmas.cwiseAbs2().asDiagonal();
+  ASSERT_TRUE(LoopMetricPoseError(loop, query, match)->normalised_error.has_value());
+  EXPECT_NEAR(*LoopMetricPoseError(loop, query, match)->normalised_error, 12.0, 1e-6);
+  LoopRelativePose correlated = loop;
+  correlated.metric_covariance(4, 5) = correlated.metric_covariance(5, 4) = 0.06;
+  correlated.metric_covariance(5, 5) = 0.09;
+  EXPECT_NEAR(*LoopMetricPoseError(correlated, query, match)->normalised_error, 4.0 + 0.009 / 0.002025, 1e-6);
+  LoopRelativePose indefinite = loop;
+  indefinite.metric_covariance(3, 3) = -0.25;
+  EXPECT_FALSE(LoopMetricPoseError(indefinite, query, match)->normalised_error.has_value());
+
+  // Summary over loops 2 (12), 3 (8.444) and 4 (no covariance), all true loops: median of the two,
+  // both within 12.59, the 95 % point of chi-square with 6 degrees of freedom; a loop at 16
+  // (sigma_y 0.5 / sqrt(8)) is outside.
+  std::vector<Frame> frames = {match, Posed(1.0, kMatchRotation, kMatchCentre + Eigen::Vector3d(100.0, 0.0, 0.0)),
+                               QueryAt(30.0, {3.0, 0.0, 4.0}), QueryAt(31.0, {3.0, 0.0, 4.0}), QueryAt(32.0, {3.0, 0.0, 4.0}),
+                               QueryAt(33.0, {3.0, 0.0, 4.0})};
+  for (std::size_t k = 0; k < frames.size(); ++k) frames[k].index = static_cast<int>(k);
+  GroundTruthOptions options;
+  options.radius_m = 6.0;
+  const GroundTruth gt = GroundTruth::FromPositions(frames, options);
+  ASSERT_TRUE(gt.IsTrueLoop(2, 0));
+  auto numbered = [](LoopRelativePose p, int query) {
+    p.query = query;
+    return p;
+  };
+  LoopRelativePose none = loop, outside = loop;
+  none.metric_covariance.setZero();
+  outside.metric_covariance(4, 4) = 0.25 * 0.25 / 2.0;  // e_y: 2 -> 8 (squared), 12 -> 16
+  const LoopPoseEvaluation two =
+      EvaluateLoopPoses({numbered(loop, 2), numbered(correlated, 3), numbered(none, 4)}, frames, gt);
+  EXPECT_EQ(two.true_loops.metric_covariance.count, 2);
+  EXPECT_NEAR(two.true_loops.metric_covariance.median, 0.5 * (12.0 + 4.0 + 0.009 / 0.002025), 1e-6);
+  EXPECT_DOUBLE_EQ(two.true_loops.metric_covariance.within_95, 1.0);
+  const LoopPoseEvaluation four =
+      EvaluateLoopPoses({numbered(loop, 2), numbered(correlated, 3), numbered(none, 4), numbered(outside, 5)}, frames, gt);
+  EXPECT_EQ(four.true_loops.metric_covariance.count, 3);
+  EXPECT_NEAR(four.true_loops.metric_covariance.median, 12.0, 1e-6);
+  EXPECT_NEAR(four.true_loops.metric_covariance.within_95, 2.0 / 3.0, 1e-12);
+}
+
 // Frame 0 is the old camera, frame 1 is 100 m away 1 s later (so later frames are eligible with
 // frame 0), frames 2.. come back 30 s on: true loops within 4 m of frame 0, false ones beyond.
 TEST(PoseError, MedianAndP90OverTrueAndAllLoops) {

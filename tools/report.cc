@@ -20,6 +20,7 @@ void PoseErrorRow(std::ostringstream& md, const std::string& name, const PoseErr
      << FormatNumber("%.2f", s.translation_direction_deg.p90_deg) << " | " << s.loops_with_metric_pose << " | "
      << FormatNumber("%.2f", s.metric_rotation_deg.median_deg) << " / " << FormatNumber("%.2f", s.metric_rotation_deg.p90_deg)
      << " | " << FormatNumber("%.2f", s.metric_translation_m.median_m) << " / " << FormatNumber("%.2f", s.metric_translation_m.p90_m)
+     << " | " << FormatNumber("%.2f", s.metric_covariance.median) << " / " << FormatNumber("%.2f", s.metric_covariance.within_95)
      << " |\n";
 }
 
@@ -53,10 +54,12 @@ void WriteRunReport(const std::string& out_dir, const RunConfig& config, const R
     if (outputs.pose_errors) {
       md << "\nError of the loops' relative poses against the ground-truth poses (degrees; rotation: angle of R R_gt^T, "
             "translation: angle between the directions; the metric pose of loops localised with odometry: rotation "
-            "degrees, translation error metres):\n\n"
+            "degrees, translation error metres; its normalised error e^T C^-1 e under its covariance C, 5.35 and 0.95 "
+            "within the 95 % region when C is right):\n\n"
             "| loops | count | with a pose | rotation scored | rotation median | rotation p90 | translation scored | "
             "translation median | translation p90 | with a metric pose | metric rotation median / p90 | "
-            "metric translation median / p90 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+            "metric translation median / p90 | normalised error median / within 95 % |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
       PoseErrorRow(md, "true positives", outputs.pose_errors->true_loops);
       PoseErrorRow(md, "all", outputs.pose_errors->all_loops);
     }

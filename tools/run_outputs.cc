@@ -27,7 +27,13 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
   csv << "frame,timestamp,status,match,score,nss,inliers,candidate,expected_score,island_first,island_last,"
          "consistent_entries,matches,features,flow_px,has_pose,match_center_x,match_center_y,match_center_z,"
          "rotation_deg,rotation_qw,rotation_qx,rotation_qy,rotation_qz,localisation_views,"
-         "loop_distance,path_offset,has_metric_pose,metric_tx,metric_ty,metric_tz,metric_qw,metric_qx,metric_qy,metric_qz\n";
+         "loop_distance,path_offset,has_metric_pose,metric_tx,metric_ty,metric_tz,metric_qw,metric_qx,metric_qy,metric_qz";
+  // The metric pose's covariance: its upper triangle, row by row (21 values, as a g2o edge's
+  // information matrix, in DetectionResult::metric_covariance's order).
+  const char* axes[6] = {"rx", "ry", "rz", "tx", "ty", "tz"};
+  for (int i = 0; i < 6; ++i)
+    for (int j = i; j < 6; ++j) csv << ",metric_cov_" << axes[i] << '_' << axes[j];
+  csv << '\n';
   for (const DetectionResult& r : results) {
     csv << dataset.frame(r.query).index << ',' << FormatNumber("%.6f", r.timestamp_s) << ',' << ToString(r.status) << ','
         << DatasetIndex(dataset, r.status == DetectionStatus::kLoop ? r.match : -1) << ',' << FormatNumber("%.6g", r.score) << ','
@@ -48,7 +54,10 @@ std::string LoopsCsv(const Dataset& dataset, const std::vector<DetectionResult>&
         << FormatNumber("%.4f", r.metric_translation.z()) << ',';
     const Eigen::Quaterniond mq(r.metric_rotation);
     csv << FormatNumber("%.6f", mq.w()) << ',' << FormatNumber("%.6f", mq.x()) << ',' << FormatNumber("%.6f", mq.y()) << ','
-        << FormatNumber("%.6f", mq.z()) << '\n';
+        << FormatNumber("%.6f", mq.z());
+    for (int i = 0; i < 6; ++i)
+      for (int j = i; j < 6; ++j) csv << ',' << FormatNumber("%.6g", r.metric_covariance(i, j));
+    csv << '\n';
   }
   return csv.str();
 }
@@ -80,7 +89,9 @@ std::string PoseSummaryJson(const PoseErrorSummary& s) {
          ",\n      \"loops_with_metric_pose\": " + std::to_string(s.loops_with_metric_pose) +
          ", \"metric_rotation_deg\": " + AngleStatsJson(s.metric_rotation_deg) +
          ",\n      \"metric_translation_m\": {\"count\": " + std::to_string(s.metric_translation_m.count) +
-         ", \"median\": " + JsonNumber(s.metric_translation_m.median_m, 4) + ", \"p90\": " + JsonNumber(s.metric_translation_m.p90_m, 4) + "}}";
+         ", \"median\": " + JsonNumber(s.metric_translation_m.median_m, 4) + ", \"p90\": " + JsonNumber(s.metric_translation_m.p90_m, 4) +
+         "},\n      \"metric_normalised_error\": {\"count\": " + std::to_string(s.metric_covariance.count) +
+         ", \"median\": " + JsonNumber(s.metric_covariance.median, 4) + ", \"within_95\": " + JsonNumber(s.metric_covariance.within_95, 4) + "}}";
 }
 
 std::string MetricsJson(const DetectionMetrics& m, const LoopPoseEvaluation& poses, const std::string& source) {
@@ -158,7 +169,7 @@ std::vector<LoopRelativePose> LoopPoses(const std::vector<DetectionResult>& resu
     if (r.status != DetectionStatus::kLoop) continue;
     const GeometricVerificationResult& v = r.verification;
     loops.push_back({static_cast<int>(r.query), static_cast<int>(r.match), v.has_pose, v.rotation, v.translation,
-                     r.has_metric_pose, r.metric_rotation, r.metric_translation});
+                     r.has_metric_pose, r.metric_rotation, r.metric_translation, r.metric_covariance});
   }
   return loops;
 }

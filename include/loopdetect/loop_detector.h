@@ -217,12 +217,20 @@ struct DetectionResult {
   double path_offset = -1.0;           // from the query to the old path (lateral offset beside it)
   // kLocalise with odometry, once localised: the query camera relative to `candidate` (the match
   // of a kLoop) with metric scale, X_candidate = metric_rotation * X_query + metric_translation
-  // (metres), from the query's absolute pose against the old frames' triangulated points and the
-  // candidate's odometry pose: the loop constraint of a back end that knows scale. False without
+  // (metres), from the query's absolute pose against the old frames' triangulated points (its
+  // weighted refinement given the points' uncertainty; loop_distance and the status come from the
+  // consensus pose before it) and the candidate's odometry pose: the loop constraint of a back end that knows scale. False without
   // odometry and in the other modes (the verification's pose has a unit translation).
   bool has_metric_pose = false;
   Eigen::Matrix3d metric_rotation = Eigen::Matrix3d::Identity();
   Eigen::Vector3d metric_translation = Eigen::Vector3d::Zero();
+  // Its first-order covariance, 6x6 in this order: the rotation (radians, a perturbation on the
+  // right, metric_rotation * Exp(d): in the query camera's axes), then metric_translation (metres,
+  // in the candidate camera's axes); what a back end's loop edge weighs the constraint with. From
+  // the pixel noise the absolute pose's residuals show and the triangulated points' own
+  // uncertainty; it leaves out the odometry's error between the old frames (README, "Localising
+  // the query on the old path"). Zero when !has_metric_pose.
+  Eigen::Matrix<double, 6, 6> metric_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   GeometricVerificationResult verification;  // of the candidate; default when not verified
   StageTimes times;
 };

@@ -31,6 +31,9 @@ struct LoopRelativePose {
   bool has_metric_pose = false;
   Eigen::Matrix3d metric_rotation = Eigen::Matrix3d::Identity();
   Eigen::Vector3d metric_translation = Eigen::Vector3d::Zero();
+  // DetectionResult::metric_covariance (rotation on the right, radians; translation, metres);
+  // zero when unknown.
+  Eigen::Matrix<double, 6, 6> metric_covariance = Eigen::Matrix<double, 6, 6>::Zero();
 };
 
 struct RelativePoseError {
@@ -45,6 +48,10 @@ struct RelativePoseError {
 struct MetricPoseError {
   double rotation_deg = 0.0;
   double translation_m = 0.0;
+  // The error's squared Mahalanobis distance under metric_covariance (e^T C^-1 e with e = (d, t_gt
+  // - t_metric), R_gt = R_metric Exp(d)): chi-square with 6 degrees of freedom when the covariance
+  // is right. Nullopt when the covariance is zero or not positive definite.
+  std::optional<double> normalised_error;
 };
 
 // The error of one loop's pose; nullopt when !loop.has_pose or a frame lacks its ground-truth
@@ -70,6 +77,16 @@ struct DistanceErrorStats {
   double p90_m = 0.0;
 };
 
+// Whether the metric poses' covariances are right: over the loops with a normalised error, its
+// median (5.35 for chi-square with 6 degrees of freedom) and the fraction of loops within the
+// covariance's 95 % region (normalised error <= 12.59). Overconfident covariances give more,
+// and fewer within.
+struct CovarianceConsistency {
+  int count = 0;
+  double median = 0.0;
+  double within_95 = 0.0;
+};
+
 struct PoseErrorSummary {
   int loops = 0;            // loops in the set
   int loops_with_pose = 0;  // of them, with a pose (has_pose)
@@ -81,6 +98,7 @@ struct PoseErrorSummary {
   // Over those whose frames have a ground-truth position and orientation.
   AngleErrorStats metric_rotation_deg;
   DistanceErrorStats metric_translation_m;
+  CovarianceConsistency metric_covariance;
 };
 
 struct LoopPoseEvaluation {

@@ -24,7 +24,8 @@ const char kCheckpointMagic[8] = {'L', 'D', 'C', 'K', 'P', 'T', '\r', '\n'};
 // 5: the options that made it, keyframe ids, DetectionResult::query_id / match_id, features
 //    optional (a flag; without them each frame has its feature count and hash)
 // 6: each frame's descriptor kind and width, then its ORB, binary or float rows
-constexpr std::uint32_t kCheckpointVersion = 7;  // 7: the metric pose of a localised result
+// 7: the metric pose of a localised result
+constexpr std::uint32_t kCheckpointVersion = 8;  // 8: the metric pose's covariance
 
 static_assert(std::is_trivially_copyable<Keypoint>::value, "keypoints are written raw");
 static_assert(std::is_trivially_copyable<FeatureMatch>::value, "matches are written raw");
@@ -58,6 +59,7 @@ void PutResult(internal::BinaryWriter* out, const DetectionResult& r) {
   out->Put<std::uint8_t>(r.has_metric_pose);
   PutMatrix(out, r.metric_rotation);
   out->PutBytes(r.metric_translation.data(), sizeof(double) * 3);
+  out->PutBytes(r.metric_covariance.data(), sizeof(double) * 36);
   const GeometricVerificationResult& v = r.verification;
   out->Put<std::uint8_t>(v.verified);
   out->Put<std::int32_t>(static_cast<std::int32_t>(v.status));
@@ -109,6 +111,7 @@ DetectionResult GetResult(internal::BinaryReader* in) {
   r.has_metric_pose = in->Get<std::uint8_t>() != 0;
   GetMatrix(in, &r.metric_rotation);
   in->GetBytes(r.metric_translation.data(), sizeof(double) * 3);
+  in->GetBytes(r.metric_covariance.data(), sizeof(double) * 36);
   GeometricVerificationResult& v = r.verification;
   v.verified = in->Get<std::uint8_t>() != 0;
   const auto vstatus = in->Get<std::int32_t>();

@@ -62,7 +62,8 @@ const GeometricVerificationResult& LoopDetector::Impl::VerifyOldPair(FrameId a, 
 internal::RayIntersection LoopDetector::Impl::LocaliseByStructure(const IndexedFrame& query, const Features& features,
                                                                   const std::vector<std::int64_t>& old,
                                                                   DetectionResult* r,
-                                                                  internal::CameraPose* query_pose) const {
+                                                                  internal::CameraPose* metric_pose,
+                                                                  internal::PoseCovariance* metric_covariance) const {
   const std::int64_t candidate = r->candidate;
   auto pose_of = [&](std::int64_t f) { return PoseOf(*odometry[static_cast<std::size_t>(f)]); };
   auto keypoint = [&](std::int64_t f, int i) { return Pixel(frame_features[static_cast<std::size_t>(f)].keypoints[static_cast<std::size_t>(i)]); };
@@ -71,7 +72,8 @@ internal::RayIntersection LoopDetector::Impl::LocaliseByStructure(const IndexedF
   // that sees them.
   struct OldPoint {
     Eigen::Vector3d x;
-    std::int64_t a, b;  // the old frames it was triangulated from
+    Eigen::Matrix3d covariance;  // per unit pixel variance
+    std::int64_t a, b;           // the old frames it was triangulated from
   };
   std::map<std::pair<std::int64_t, int>, OldPoint> points;
   const internal::TriangulationOptions triangulation;
@@ -89,13 +91,15 @@ internal::RayIntersection LoopDetector::Impl::LocaliseByStructure(const IndexedF
       const std::optional<Eigen::Vector3d> x =
           internal::Triangulate(*intrinsics, pose_of(a), keypoint(a, m.query_index), pose_of(b), keypoint(b, m.match_index), triangulation);
       if (!x) continue;
-      points.emplace(std::make_pair(a, m.query_index), OldPoint{*x, a, b});
-      points.emplace(std::make_pair(b, m.match_index), OldPoint{*x, a, b});
+      const OldPoint point{*x, internal::TriangulationCovariance(*intrinsics, pose_of(a), pose_of(b), *x), a, b};
+      points.emplace(std::make_pair(a, m.query_index), point);
+      points.emplace(std::make_pair(b, m.match_index), point);
     }
   }
   // The query's keypoints matched to those points (through the candidate's verification, then the
   // neighbours'); a query keypoint counts once.
   std::vector<Eigen::Vector3d> world;
+  std::vector<Eigen::Matrix3d> world_covariances;
   std::vector<Eigen::Vector2d> pixels;
   std::vector<std::pair<std::int64_t, std::int64_t>> seen_by;
   std::vector<bool> used(features.keypoints.size(), false);
@@ -105,6 +109,7 @@ internal::RayIntersection LoopDetector::Impl::LocaliseByStructure(const IndexedF
       if (it == points.end() || used[static_cast<std::size_t>(m.query_index)]) continue;
       used[static_cast<std::size_t>(m.query_index)] = true;
       world.push_back(it->second.x);
+      world_covariances.push_back(it->second.covariance);
       seen_by.emplace_back(it->second.a, it->second.b);
       pixels.push_back(Pixel(features.keypoints[static_cast<std::size_t>(m.query_index)]));
     }
@@ -121,12 +126,13 @@ internal::RayIntersection LoopDetector::Impl::LocaliseByStructure(const IndexedF
   absolute.threshold_px = kStructureThresholdPx;
   absolute.min_inliers = kStructureMinInliers;
   absolute.seed = options.verification.seed;
-  const internal::AbsolutePose pose = internal::EstimateAbsolutePose(*intrinsics, world, pixels, absolute);
+  const internal::AbsolutePose pose = internal::EstimateAbsolutePose(*intrinsics, world, pixels, absolute, world_covariances);
   internal::RayIntersection where;
   if (!pose.found) return where;
   where.localised = true;
   where.query = pose.pose.centre;
-  *query_pose = pose.pose;
+  *metric_pose = pose.weighted_pose;
+  *metric_covariance = pose.covariance;
   // The views: the old frames whose points the pose explains.
   std::vector<std::int64_t> views;
   for (std::size_t i = 0; i < world.size(); ++i)
@@ -273,12 +279,15 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
   }
   frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
   internal::RayIntersection where;
-  internal::CameraPose query_pose;  // with odometry: the query camera in the odometry's frame
+  // With odometry: the query camera in the odometry's frame (the weighted refinement, what a back
+  // end gets) and its covariance.
+  internal::CameraPose metric_pose;
+  internal::PoseCovariance query_covariance = internal::PoseCovariance::Zero();
   // The old path near the query: (frame, centre in the localisation frame).
   std::vector<std::pair<std::int64_t, Eigen::Vector3d>> path;
   if (metric) {
     frames.erase(std::remove_if(frames.begin(), frames.end(), [&](std::int64_t f) { return !has_odometry(f); }), frames.end());
-    where = LocaliseByStructure(query, features, frames, r, &query_pose);
+    where = LocaliseByStructure(query, features, frames, r, &metric_pose, &query_covariance);
     where.query = flat(where.query);
     for (std::int64_t f = std::max<std::int64_t>(0, frames.front() - kPathSearchFrames);
          f <= std::min<std::int64_t>(last, frames.back() + kPathSearchFrames); ++f)
@@ -315,8 +324,14 @@ void LoopDetector::Impl::Localise(const IndexedFrame& query, const Features& fea
   if (metric) {  // relative to the candidate (the match) by its odometry pose
     const internal::CameraPose c = PoseOf(*odometry[static_cast<std::size_t>(r->candidate)]);
     r->has_metric_pose = true;
-    r->metric_rotation = c.rotation.transpose() * query_pose.rotation;
-    r->metric_translation = c.rotation.transpose() * (query_pose.centre - c.centre);
+    r->metric_rotation = c.rotation.transpose() * metric_pose.rotation;
+    r->metric_translation = c.rotation.transpose() * (metric_pose.centre - c.centre);
+    // The rotation's perturbation is in the query camera's axes either way; the centre's turns
+    // from the odometry's axes into the candidate camera's (its odometry pose taken as exact).
+    Eigen::Matrix<double, 6, 6> to_candidate = Eigen::Matrix<double, 6, 6>::Identity();
+    to_candidate.bottomRightCorner<3, 3>() = c.rotation.transpose();
+    const Eigen::Matrix<double, 6, 6> turned = to_candidate * query_covariance * to_candidate.transpose();
+    r->metric_covariance = 0.5 * (turned + turned.transpose());  // exactly symmetric, as a covariance is
   }
   if (metric && r->loop_distance > options.max_loop_distance_m) {
     r->status = DetectionStatus::kTooFar;

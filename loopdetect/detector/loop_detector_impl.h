@@ -104,10 +104,13 @@ struct LoopDetector::Impl {
   void Localise(const IndexedFrame& query, const Features& features, DetectionResult* r) const;
   // With odometry at the candidate: the query's absolute pose against the points the candidate
   // shares with the other old `frames` (triangulated with their odometry poses), in the
-  // odometry's frame (its rotation too in `query_pose` when localised).
+  // odometry's frame: the consensus pose's centre decides (the returned position); its weighted
+  // refinement and covariance (AbsolutePose::weighted_pose, covariance) go to `metric_pose` and
+  // `metric_covariance` when localised.
   internal::RayIntersection LocaliseByStructure(const IndexedFrame& query, const Features& features,
                                                 const std::vector<std::int64_t>& frames, DetectionResult* r,
-                                                internal::CameraPose* query_pose) const;
+                                                internal::CameraPose* metric_pose,
+                                                internal::PoseCovariance* metric_covariance) const;
   // Without odometry, the old frame localisation_step_frames from f in `direction`, within
   // [0, last].
   std::int64_t FrameStep(std::int64_t f, int direction, std::int64_t last) const;

@@ -6,6 +6,7 @@
 #include <tuple>
 #include <utility>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
 #include "loopdetect/errors.h"
@@ -15,6 +16,8 @@ namespace loopdetect {
 namespace {
 
 constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
+// The 95 % quantile of chi-square with 6 degrees of freedom.
+constexpr double kChiSquare6At95 = 12.5916;
 // Camera centres closer than this give the true translation no direction.
 constexpr double kMinBaselineM = 1e-6;
 
@@ -28,6 +31,12 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 double RotationAngleDeg(const Eigen::Matrix3d& m) {
   const Eigen::Quaterniond q = Eigen::Quaterniond(m).normalized();
   return 2.0 * std::atan2(q.vec().norm(), std::abs(q.w())) * kDegreesPerRadian;
+}
+
+// Axis times angle (radians) of the rotation closest to `m`.
+Eigen::Vector3d RotationVector(const Eigen::Matrix3d& m) {
+  const Eigen::AngleAxisd a(Eigen::Quaterniond(m).normalized());
+  return a.axis() * a.angle();
 }
 
 // Median and p90 of `values` (count, median, p90), zeros when empty.
@@ -57,6 +66,7 @@ struct Accumulator {
   int loops_with_metric_pose = 0;
   std::vector<double> metric_rotation_deg;
   std::vector<double> metric_translation_m;
+  std::vector<double> normalised_errors;
 
   void Add(const LoopRelativePose& loop, const std::optional<RelativePoseError>& error,
            const std::optional<MetricPoseError>& metric) {
@@ -66,6 +76,7 @@ struct Accumulator {
     if (metric) {
       metric_rotation_deg.push_back(metric->rotation_deg);
       metric_translation_m.push_back(metric->translation_m);
+      if (metric->normalised_error) normalised_errors.push_back(*metric->normalised_error);
     }
     if (!error) return;
     rotation_deg.push_back(error->rotation_deg);
@@ -81,6 +92,12 @@ struct Accumulator {
     s.loops_with_metric_pose = loops_with_metric_pose;
     s.metric_rotation_deg = SummariseAngles(metric_rotation_deg);
     s.metric_translation_m = SummariseDistances(metric_translation_m);
+    double ignored = 0.0;
+    std::tie(s.metric_covariance.count, s.metric_covariance.median, ignored) = Summarise(normalised_errors);
+    if (!normalised_errors.empty()) {
+      const auto within = std::count_if(normalised_errors.begin(), normalised_errors.end(), [](double e) { return e <= kChiSquare6At95; });
+      s.metric_covariance.within_95 = static_cast<double>(within) / static_cast<double>(normalised_errors.size());
+    }
     return s;
   }
 };
@@ -123,6 +140,15 @@ std::optional<MetricPoseError> LoopMetricPoseError(const LoopRelativePose& loop,
   MetricPoseError e;
   e.rotation_deg = RotationAngleDeg(loop.metric_rotation * truth->rotation.transpose());
   e.translation_m = (loop.metric_translation - truth->translation).norm();
+  if (loop.metric_covariance.allFinite() && !loop.metric_covariance.isZero(0.0)) {
+    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(loop.metric_covariance);
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive() && (ldlt.vectorD().array() > 0.0).all()) {
+      Eigen::Matrix<double, 6, 1> error;
+      error.head<3>() = RotationVector(loop.metric_rotation.transpose() * truth->rotation);
+      error.tail<3>() = truth->translation - loop.metric_translation;
+      e.normalised_error = error.dot(ldlt.solve(error));
+    }
+  }
   return e;
 }
 

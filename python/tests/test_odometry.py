@@ -54,7 +54,7 @@ def test_odometry_gives_the_cli_decisions_and_metric_poses(processed, cli_odomet
         assert (r.status, r.match, r.candidate) == (row["status"], int(row["match"]), int(row["candidate"])), r.query
         assert r.has_metric_pose == (row["has_metric_pose"] == "1"), r.query
         if not r.has_metric_pose:
-            assert r.metric_rotation is None and r.metric_translation is None
+            assert r.metric_rotation is None and r.metric_translation is None and r.metric_covariance is None
             continue
         metric += 1
         assert r.localisation_metric
@@ -62,6 +62,15 @@ def test_odometry_gives_the_cli_decisions_and_metric_poses(processed, cli_odomet
         np.testing.assert_allclose(r.metric_translation, [float(row[k]) for k in ("metric_tx", "metric_ty", "metric_tz")], atol=6e-5)
         q = [float(row[k]) for k in ("metric_qw", "metric_qx", "metric_qy", "metric_qz")]
         np.testing.assert_allclose(r.metric_rotation, quaternion_matrix(*q), atol=1e-5)
+        # The covariance: loops.csv's upper triangle (6 significant digits), symmetric, positive.
+        C = r.metric_covariance
+        assert C.shape == (6, 6)
+        np.testing.assert_array_equal(C, C.T)
+        assert np.all(np.linalg.eigvalsh(C) > 0), r.query
+        axes = ("rx", "ry", "rz", "tx", "ty", "tz")
+        for i in range(6):
+            for j in range(i, 6):
+                np.testing.assert_allclose(C[i, j], float(row[f"metric_cov_{axes[i]}_{axes[j]}"]), rtol=1e-5, atol=1e-300)
     assert metric >= 3
 
 
